@@ -1,0 +1,38 @@
+"""jaxboom: a differentiable, batched boomerang flight simulator in JAX.
+
+Implements A. S. Kuleshov, "A Mathematical Model of the Boomerang", Procedia Engineering 2
+(2010) 3335-3341: strip-theory aerodynamics of a four-wing boomerang, averaged over the blade
+angle, with the printed equations' defects corrected (``docs/model.md``).
+
+Public API:
+
+- :class:`Params`, :class:`State`: pytrees of parameters and state (dimensionless);
+- :func:`simulate` -> :class:`Trajectory` with a per-flight :class:`Status`;
+- :mod:`jaxboom.models`: ``averaged`` (corrected closed form, ``loads``) and ``printed``;
+- :class:`Loads`, :func:`rigid_body_rhs`: the rigid-body core shared by the models;
+- :func:`flight_summary`: closest return, top height, final speeds;
+- attitude helpers :func:`quat_from_euler`, :func:`euler_from_quat`, :func:`rotation_matrix`.
+"""
+
+from . import models
+from ._attitude import euler_from_quat, quat_from_euler, rotation_matrix
+from ._params import Params
+from ._rigid_body import Loads, rigid_body_rhs
+from ._simulate import Status, Trajectory, simulate
+from ._state import State
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "Params",
+    "State",
+    "Trajectory",
+    "Status",
+    "Loads",
+    "simulate",
+    "rigid_body_rhs",
+    "models",
+    "quat_from_euler",
+    "euler_from_quat",
+    "rotation_matrix",
+]

@@ -1,0 +1,107 @@
+"""Dimensionless parameters of Kuleshov's boomerang model."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import equinox as eqx
+import jax.numpy as jnp
+from jaxtyping import Array, ArrayLike, Float
+
+from ._checks import check_field
+
+__all__ = ["Params"]
+
+# field -> (lo, hi, lo_open, hi_open, meaning)
+_RANGES = {
+    "chi": (0.0, None, True, True, "m l^2 / A, mass times tip radius squared over transverse inertia"),
+    "J": (0.0, None, True, True, "C / A, axial over transverse moment of inertia"),
+    "k": (0.0, None, False, True, "g l / V0^2, gravity (0 = weightless)"),
+    "e": (None, None, True, True, "y / l, offset of the wing's pressure-centre line from the radius"),
+    "mu": (0.0, None, False, True, "rho S l / m, aerodynamic over inertial mass (0 = vacuum)"),
+    "beta": (None, None, True, True, "wing setting (pitch) angle, rad"),
+    "eps": (0.0, 1.0, True, False, "wing span fraction: elements at x1 in [1 - eps, 1]"),
+    "cx0": (None, None, True, True, "drag coefficient at zero angle of attack"),
+    "cx1": (None, None, True, True, "induced-drag coefficient: cx = cx0 + cx1 alpha^2"),
+    "cy1": (None, None, True, True, "lift slope: cy = cy1 alpha"),
+}
+
+
+class Params(eqx.Module):
+    """Dimensionless model parameters (Kuleshov 2010, sec. 1.3).
+
+    Units: l is the tip radius, V0 the launch speed, m the mass, A and C the transverse and
+    axial moments of inertia, S = chord * l the area of one wing, rho the air density.
+
+    Fields (all dimensionless; angles in radians):
+
+    - ``chi = m l^2 / A`` (> 0)
+    - ``J = C / A`` (> 0; 2 for a flat cross)
+    - ``k = g l / V0^2`` (>= 0)
+    - ``e = y / l``: the line of pressure centres of wing 1 is r = x e1 + y e2
+    - ``mu = rho S l / m`` (>= 0)
+    - ``beta``: angle between the wing chord plane and the equatorial plane
+    - ``eps`` in (0, 1]: the wing occupies x1 = x / l in [1 - eps, 1]
+    - ``cx0, cx1, cy1``: cx(alpha) = cx0 + cx1 alpha^2, cy(alpha) = cy1 alpha
+
+    Every field may be a scalar or an array with a leading batch axis (use ``jax.vmap`` or
+    ``simulate_batch`` to fly a batch). Concrete values are validated on construction and by
+    :meth:`replace`; traced values (inside jit/vmap/grad) are not.
+    """
+
+    chi: Float[ArrayLike, "*batch"]
+    J: Float[ArrayLike, "*batch"]
+    k: Float[ArrayLike, "*batch"]
+    e: Float[ArrayLike, "*batch"]
+    mu: Float[ArrayLike, "*batch"]
+    beta: Float[ArrayLike, "*batch"]
+    eps: Float[ArrayLike, "*batch"]
+    cx0: Float[ArrayLike, "*batch"]
+    cx1: Float[ArrayLike, "*batch"]
+    cy1: Float[ArrayLike, "*batch"]
+
+    def __check_init__(self):
+        for name, (lo, hi, lo_open, hi_open, _) in _RANGES.items():
+            check_field("Params", name, getattr(self, name), lo=lo, hi=hi, lo_open=lo_open, hi_open=hi_open)
+
+    @classmethod
+    def paper(cls) -> "Params":
+        """The values of Kuleshov (2010), sec. 2, as printed.
+
+        chi=1.7, J=2, k=0.00004, e=0.1, mu=0.1, beta=0.034, eps=0.2, cx0=0.01, cx1=4, cy1=5.
+        Note k = 4e-5 is nearly weightless (a real boomerang has g l / V0^2 ~ 5e-3).
+        """
+        return cls(chi=1.7, J=2.0, k=0.00004, e=0.1, mu=0.1, beta=0.034, eps=0.2, cx0=0.01, cx1=4.0, cy1=5.0)
+
+    def replace(self, **changes) -> "Params":
+        """A validated copy with ``changes`` applied; unknown names raise ``ValueError``."""
+        unknown = set(changes) - set(_RANGES)
+        if unknown:
+            raise ValueError(f"Params has no field(s) {sorted(unknown)}; fields are {list(_RANGES)}")
+        return dataclasses.replace(self, **changes)
+
+    @staticmethod
+    def fields() -> tuple[str, ...]:
+        """Field names, in order."""
+        return tuple(_RANGES)
+
+    @staticmethod
+    def describe(name: str) -> str:
+        """Meaning and allowed range of a field."""
+        lo, hi, lo_open, hi_open, meaning = _RANGES[name]
+        return meaning
+
+    def as_arrays(self, dtype=None) -> "Params":
+        """Copy with every field a JAX array (dtype: default float dtype of JAX)."""
+        return jax_tree_asarray(self, dtype)
+
+    @property
+    def batch_shape(self) -> tuple[int, ...]:
+        """Broadcast shape of the fields (() for a single parameter set)."""
+        return jnp.broadcast_shapes(*(jnp.shape(getattr(self, n)) for n in _RANGES))
+
+
+def jax_tree_asarray(tree, dtype=None):
+    import jax
+
+    return jax.tree_util.tree_map(lambda x: jnp.asarray(x, dtype=dtype), tree)

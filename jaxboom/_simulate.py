@@ -1,0 +1,241 @@
+"""Integration of a model with diffrax: :func:`simulate`, :class:`Trajectory`, :class:`Status`."""
+
+from __future__ import annotations
+
+import enum
+from collections.abc import Callable
+
+import diffrax
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+import optimistix as optx
+from jaxtyping import Array, ArrayLike, Bool, Float, Int
+
+from ._checks import check_field, is_concrete
+from ._params import Params
+from ._state import State
+from .models import get_rhs
+
+__all__ = ["Status", "Trajectory", "simulate"]
+
+
+class Status(enum.IntEnum):
+    """How a flight ended. Stored per trajectory as an integer in :attr:`Trajectory.status`."""
+
+    COMPLETED = 0  #: reached t1
+    GROUND = 1  #: the centre of mass reached X1 = 0 (found by a diffrax event with root finding)
+    STALLED = 2  #: u fell below ``u_min``: the model (which divides by u) is no longer valid
+    MAX_STEPS = 3  #: the solver used ``max_steps`` steps before t1
+    FAILED = 4  #: non-finite state or another solver failure
+
+    @property
+    def message(self) -> str:
+        return _MESSAGES[self]
+
+
+_MESSAGES = {
+    Status.COMPLETED: "reached t1",
+    Status.GROUND: "hit the ground (X1 = 0)",
+    Status.STALLED: "stalled: u fell below u_min, where the model is not valid",
+    Status.MAX_STEPS: "failed: step limit (max_steps) reached before t1",
+    Status.FAILED: "failed: non-finite state or solver error",
+}
+
+
+class Trajectory(eqx.Module):
+    """Result of :func:`simulate` (leaves gain leading batch axes under ``jax.vmap``).
+
+    - ``ts``: save times, shape (n,); with ``ts=None`` in :func:`simulate`, n = 1 and the
+      single entry is ``t_end``.
+    - ``state``: :class:`State` at ``ts`` (leaves of shape (n,), ``q`` of shape (n, 4)). Save
+      times after the flight ended (``ts > t_end``) hold ``inf`` (diffrax's convention); see
+      :attr:`reached`.
+    - ``final``: :class:`State` at ``t_end``.
+    - ``t_end``: time at which the flight ended (t1, the ground-contact time, or the last time
+      reached).
+    - ``status``: :class:`Status` code (int32).
+    - ``n_steps``: accepted solver steps.
+    """
+
+    ts: Float[Array, "*batch n"]
+    state: State
+    final: State
+    t_end: Float[Array, "*batch"]
+    status: Int[Array, "*batch"]
+    n_steps: Int[Array, "*batch"]
+
+    @property
+    def position(self) -> Float[Array, "*batch n 3"]:
+        """(X1, Y1, Z1) at ``ts``, in units of l (X1 is height)."""
+        return self.state.position
+
+    @property
+    def euler(self) -> Float[Array, "*batch n 3"]:
+        """(theta, sigma, psi) at ``ts``, radians."""
+        return self.state.euler
+
+    @property
+    def reached(self) -> Bool[Array, "*batch n"]:
+        """True where the save time was reached before the flight ended."""
+        return self.ts <= self.t_end[..., None]
+
+    def messages(self) -> list[str] | str:
+        """Plain-language status, one string (or a nested list for batched trajectories)."""
+        codes = np.asarray(self.status)
+        if codes.ndim == 0:
+            return Status(int(codes)).message
+        return np.vectorize(lambda c: Status(int(c)).message, otypes=[object])(codes).tolist()
+
+
+def _ground(t, y, args, **kwargs):
+    return y.X1
+
+
+def _stalled_factory(u_min):
+    def _stalled(t, y, args, **kwargs):
+        leaves = jax.tree_util.tree_leaves(y)
+        finite = jnp.all(jnp.stack([jnp.all(jnp.isfinite(x)) for x in leaves]))
+        return (y.u < u_min) | ~finite
+
+    return _stalled
+
+
+def _check_inputs(params, state0, t0, t1, ts, rtol, atol):
+    for name, leaf in (("params", params), ("state0", state0)):
+        shapes = {jnp.shape(x) for x in jax.tree_util.tree_leaves(leaf)} - {(), (4,)}
+        if shapes:
+            raise ValueError(
+                f"simulate flies one boomerang but {name} has batched fields (shapes {sorted(shapes)}); "
+                "use jax.vmap(simulate) or simulate_batch for batches"
+            )
+    if not isinstance(params, Params):
+        raise TypeError(f"params must be a jaxboom.Params, got {type(params).__name__}")
+    if not isinstance(state0, State):
+        raise TypeError(f"state0 must be a jaxboom.State, got {type(state0).__name__}")
+    state0.validate()
+    check_field("simulate", "rtol", rtol, lo=0.0)
+    check_field("simulate", "atol", atol, lo=0.0)
+    check_field("simulate", "t0", t0)
+    check_field("simulate", "t1", t1)
+    if is_concrete(t0) and is_concrete(t1) and not float(t1) > float(t0):
+        raise ValueError(f"simulate: t1 must be greater than t0 (t0={float(t0)}, t1={float(t1)})")
+    if ts is not None and is_concrete(ts):
+        a = np.asarray(ts)
+        if a.ndim != 1 or a.size == 0:
+            raise ValueError(f"simulate: ts must be a non-empty 1-D array, got shape {a.shape}")
+        if not np.all(np.isfinite(a)):
+            raise ValueError("simulate: ts must be finite")
+        if np.any(np.diff(a) < 0):
+            raise ValueError("simulate: ts must be non-decreasing")
+        if is_concrete(t0) and is_concrete(t1) and (a[0] < float(t0) or a[-1] > float(t1)):
+            raise ValueError(f"simulate: ts must lie in [t0, t1] = [{float(t0)}, {float(t1)}], got [{a[0]}, {a[-1]}]")
+
+
+def simulate(
+    params: Params,
+    state0: State,
+    t1: float | ArrayLike,
+    *,
+    ts: ArrayLike | None = None,
+    model: str | Callable = "averaged",
+    rtol: float = 1e-8,
+    atol: float = 1e-10,
+    t0: float | ArrayLike = 0.0,
+    solver: diffrax.AbstractSolver | None = None,
+    dt0: float | None = None,
+    max_steps: int = 200_000,
+    stop_at_ground: bool = True,
+    u_min: float = 1e-2,
+    adjoint: diffrax.AbstractAdjoint | None = None,
+    progress: bool = False,
+) -> Trajectory:
+    """Fly one boomerang from ``state0`` over tau in [t0, t1] (dimensionless time V0 t / l).
+
+    Integrates ``model``'s pure right-hand side with diffrax (default Tsit5 with a PID step
+    controller at ``rtol``/``atol``), saving at ``ts`` (or only the final state when
+    ``ts is None``). The flight stops early, without raising, when the centre of mass reaches
+    the ground (``X1 = 0``, located by a root-finding event; disable with
+    ``stop_at_ground=False``) or when ``u < u_min`` or the state becomes non-finite; the
+    reason is in :attr:`Trajectory.status`. Step-limit failures are reported the same way.
+
+    Works under ``jax.jit``, ``jax.vmap`` (over params and/or state0) and ``jax.grad``
+    (reverse mode through diffrax's checkpointed adjoint; pass
+    ``adjoint=diffrax.ForwardMode()`` for ``jax.jvp``/``jax.jacfwd``). For reference results
+    enable float64 (``jax.config.update("jax_enable_x64", True)``) before creating arrays.
+
+    Args:
+        params: a single (unbatched) :class:`Params`.
+        state0: the initial :class:`State`.
+        t1: final time (> t0).
+        ts: non-decreasing save times in [t0, t1], or None.
+        model: ``"averaged"`` (corrected closed form), ``"printed"`` (the paper's
+            equations as printed), or a callable ``rhs(t, state, params) -> State``.
+        rtol, atol: step-size controller tolerances.
+        solver: a diffrax solver (default ``diffrax.Tsit5()``).
+        dt0: initial step (default: chosen by diffrax).
+        max_steps: step limit; exceeding it sets ``Status.MAX_STEPS``.
+        stop_at_ground: stop at X1 = 0 (``Status.GROUND``).
+        u_min: stop with ``Status.STALLED`` when u drops below this.
+        adjoint: a diffrax adjoint (default ``diffrax.RecursiveCheckpointAdjoint()``).
+        progress: show a tqdm progress bar (single, un-vmapped flights).
+    """
+    _check_inputs(params, state0, t0, t1, ts, rtol, atol)
+    if is_concrete(state0.X1) and stop_at_ground and float(state0.X1) <= 0:
+        raise ValueError(f"State.X1 must be > 0 when stop_at_ground=True (launch height), got {float(state0.X1)}")
+    rhs = get_rhs(model)
+    params = jax.tree_util.tree_map(jnp.asarray, params)
+    state0 = jax.tree_util.tree_map(jnp.asarray, state0)
+    dtype = jnp.result_type(state0.u, float)
+    t0 = jnp.asarray(t0, dtype)
+    t1 = jnp.asarray(t1, dtype)
+    conds = (_ground, _stalled_factory(u_min)) if stop_at_ground else (_stalled_factory(u_min),)
+    event = diffrax.Event(
+        cond_fn=conds,
+        root_finder=optx.Newton(rtol=rtol, atol=atol),
+        direction=(False, None) if stop_at_ground else (None,),
+    )
+    keep_ts = ts is not None
+    saveat = diffrax.SaveAt(ts=jnp.asarray(ts, dtype), t1=True) if keep_ts else diffrax.SaveAt(t1=True)
+    sol = diffrax.diffeqsolve(
+        diffrax.ODETerm(rhs),
+        solver if solver is not None else diffrax.Tsit5(),
+        t0=t0,
+        t1=t1,
+        dt0=dt0,
+        y0=state0,
+        args=params,
+        saveat=saveat,
+        stepsize_controller=diffrax.PIDController(rtol=rtol, atol=atol),
+        event=event,
+        max_steps=max_steps,
+        adjoint=adjoint if adjoint is not None else diffrax.RecursiveCheckpointAdjoint(),
+        throw=False,
+        progress_meter=diffrax.TqdmProgressMeter() if progress else diffrax.NoProgressMeter(),
+    )
+    final = jax.tree_util.tree_map(lambda x: x[-1], sol.ys)
+    t_end = sol.ts[-1]
+    if keep_ts:
+        states = jax.tree_util.tree_map(lambda x: x[:-1], sol.ys)
+        save_ts = sol.ts[:-1]
+    else:
+        states, save_ts = sol.ys, sol.ts
+    status = _status(sol, final, stop_at_ground)
+    return Trajectory(ts=save_ts, state=states, final=final, t_end=t_end, status=status, n_steps=sol.stats["num_accepted_steps"])
+
+
+def _status(sol, final: State, stop_at_ground: bool) -> Int[Array, ""]:
+    R = diffrax.RESULTS
+    finite = jnp.all(jnp.stack([jnp.all(jnp.isfinite(x)) for x in jax.tree_util.tree_leaves(final)]))
+    event = sol.result == R.event_occurred
+    if stop_at_ground:
+        ground, stall = sol.event_mask
+    else:
+        ground, stall = jnp.array(False), sol.event_mask[0]
+    code = jnp.where(sol.result == R.successful, Status.COMPLETED, Status.FAILED)
+    code = jnp.where(sol.result == R.max_steps_reached, Status.MAX_STEPS, code)
+    code = jnp.where(event & stall, Status.STALLED, code)
+    code = jnp.where(event & ground & ~stall, Status.GROUND, code)
+    code = jnp.where(finite, code, Status.FAILED)
+    return code.astype(jnp.int32)
