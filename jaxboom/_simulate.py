@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import enum
+import sys
 from collections.abc import Callable
 
 import diffrax
@@ -14,6 +15,7 @@ import optimistix as optx
 from jaxtyping import Array, ArrayLike, Bool, Float, Int
 
 from ._checks import check_field, is_concrete
+from ._controller import GuardedPIDController, _all_finite
 from ._params import Params
 from ._state import State
 from .models import get_rhs
@@ -95,9 +97,7 @@ def _ground(t, y, args, **kwargs):
 
 def _stalled_factory(u_min):
     def _stalled(t, y, args, **kwargs):
-        leaves = jax.tree_util.tree_leaves(y)
-        finite = jnp.all(jnp.stack([jnp.all(jnp.isfinite(x)) for x in leaves]))
-        return (y.u < u_min) | ~finite
+        return (y.u < u_min) | ~_all_finite(y)
 
     return _stalled
 
@@ -149,7 +149,7 @@ def simulate(
     stop_at_ground: bool = True,
     u_min: float = 1e-2,
     adjoint: diffrax.AbstractAdjoint | None = None,
-    progress: bool = False,
+    progress: bool | diffrax.AbstractProgressMeter = False,
 ) -> Trajectory:
     """Fly one boomerang from ``state0`` over tau in [t0, t1] (dimensionless time V0 t / l).
 
@@ -179,7 +179,8 @@ def simulate(
         stop_at_ground: stop at X1 = 0 (``Status.GROUND``).
         u_min: stop with ``Status.STALLED`` when u drops below this.
         adjoint: a diffrax adjoint (default ``diffrax.RecursiveCheckpointAdjoint()``).
-        progress: show a tqdm progress bar (single, un-vmapped flights).
+        progress: ``True`` shows progress (a tqdm bar on a terminal, a line per 10% otherwise);
+            or pass any diffrax progress meter. Meant for single, un-vmapped flights.
     """
     _check_inputs(params, state0, t0, t1, ts, rtol, atol)
     if is_concrete(state0.X1) and stop_at_ground and float(state0.X1) <= 0:
@@ -197,7 +198,10 @@ def simulate(
         direction=(False, None) if stop_at_ground else (None,),
     )
     keep_ts = ts is not None
-    saveat = diffrax.SaveAt(ts=jnp.asarray(ts, dtype), t1=True) if keep_ts else diffrax.SaveAt(t1=True)
+    subs = [diffrax.SubSaveAt(t1=True)]
+    if keep_ts:
+        subs.append(diffrax.SubSaveAt(ts=jnp.asarray(ts, dtype)))
+    saveat = diffrax.SaveAt(subs=subs)
     sol = diffrax.diffeqsolve(
         diffrax.ODETerm(rhs),
         solver if solver is not None else diffrax.Tsit5(),
@@ -207,27 +211,34 @@ def simulate(
         y0=state0,
         args=params,
         saveat=saveat,
-        stepsize_controller=diffrax.PIDController(rtol=rtol, atol=atol),
+        stepsize_controller=GuardedPIDController(diffrax.PIDController(rtol=rtol, atol=atol)),
         event=event,
         max_steps=max_steps,
         adjoint=adjoint if adjoint is not None else diffrax.RecursiveCheckpointAdjoint(),
         throw=False,
-        progress_meter=diffrax.TqdmProgressMeter() if progress else diffrax.NoProgressMeter(),
+        progress_meter=_progress_meter(progress),
     )
-    final = jax.tree_util.tree_map(lambda x: x[-1], sol.ys)
-    t_end = sol.ts[-1]
-    if keep_ts:
-        states = jax.tree_util.tree_map(lambda x: x[:-1], sol.ys)
-        save_ts = sol.ts[:-1]
-    else:
-        states, save_ts = sol.ys, sol.ts
+    final = jax.tree_util.tree_map(lambda x: x[0], sol.ys[0])
+    t_end = sol.ts[0][0]
+    states, save_ts = (sol.ys[1], sol.ts[1]) if keep_ts else (sol.ys[0], sol.ts[0])
     status = _status(sol, final, stop_at_ground)
     return Trajectory(ts=save_ts, state=states, final=final, t_end=t_end, status=status, n_steps=sol.stats["num_accepted_steps"])
 
 
+def _progress_meter(progress) -> diffrax.AbstractProgressMeter:
+    if isinstance(progress, diffrax.AbstractProgressMeter):
+        return progress
+    if not progress:
+        return diffrax.NoProgressMeter()
+    if sys.stderr.isatty():
+        return diffrax.TqdmProgressMeter()
+    return diffrax.TextProgressMeter(minimum_increase=0.1)
+
+
 def _status(sol, final: State, stop_at_ground: bool) -> Int[Array, ""]:
+    """Map diffrax's result and event mask to a :class:`Status` code."""
     R = diffrax.RESULTS
-    finite = jnp.all(jnp.stack([jnp.all(jnp.isfinite(x)) for x in jax.tree_util.tree_leaves(final)]))
+    finite = _all_finite(final)
     event = sol.result == R.event_occurred
     if stop_at_ground:
         ground, stall = sol.event_mask

@@ -1,0 +1,39 @@
+# jaxboom: `make demo` and `make test` each set everything up on a fresh machine.
+PYTHON ?= python3
+VENV   := .venv
+PY     := $(VENV)/bin/python
+STAMP  := $(VENV)/.installed
+
+.PHONY: demo test test-fast lint derive figures clean
+
+$(STAMP): pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install --quiet --upgrade pip
+	$(PY) -m pip install --quiet -e ".[dev]"
+	touch $(STAMP)
+
+## demo: fly the paper's boomerang with both models; CSV, PNG and a summary in out/
+demo: $(STAMP)
+	$(VENV)/bin/jaxboom paper --out out
+
+## test: the whole suite (slow tail included), 2 workers
+test: $(STAMP)
+	$(PY) -m pytest -n 2 --dist loadfile
+
+## test-fast: skip tests marked slow
+test-fast: $(STAMP)
+	$(PY) -m pytest -n 2 --dist loadfile -m "not slow"
+
+lint: $(STAMP)
+	$(VENV)/bin/ruff check jaxboom tests tools benchmarks examples
+
+## derive: rerun the sympy derivation (rewrites tests/data/derived_loads.json, docs/derivation_report.md)
+derive: $(STAMP)
+	$(PY) tools/derive_averaged.py
+
+## figures: regenerate the README figure
+figures: $(STAMP)
+	$(VENV)/bin/jaxboom paper --out out --quiet && cp out/paper_flight.png docs/paper_flight.png
+
+clean:
+	rm -rf $(VENV) out .pytest_cache .hypothesis

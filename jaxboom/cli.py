@@ -1,0 +1,94 @@
+"""Command-line interface: ``jaxboom paper`` (the paper's flight, both models)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import pathlib
+import sys
+import time
+
+__all__ = ["main"]
+
+
+def _paper(args: argparse.Namespace) -> int:
+    import jax
+
+    jax.config.update("jax_enable_x64", True)  # application-level choice: reference accuracy
+    import jax.numpy as jnp
+    import numpy as np
+
+    from . import Params, State, simulate
+    from ._io import write_csv
+    from ._metrics import flight_summary
+    from .plotting import plot_flights
+
+    out = pathlib.Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    params, state0 = Params.paper(), State.paper()
+    ts = jnp.linspace(0.0, args.t1, args.n_save)
+    flights, summaries = {}, {}
+    for model in args.models:
+        print(f"flying model={model!r} to tau={args.t1:g} (rtol={args.rtol:g}, atol={args.atol:g}) ...", flush=True)
+        t0 = time.perf_counter()
+        traj = simulate(params, state0, args.t1, ts=ts, model=model, rtol=args.rtol, atol=args.atol, progress=not args.quiet)
+        traj = jax.block_until_ready(traj)
+        wall = time.perf_counter() - t0
+        flights[model] = traj
+        summaries[model] = (flight_summary(traj), wall)
+        csv_path = write_csv(traj, out / f"paper_{model}.csv")
+        print(f"  {traj.messages()} at tau={float(traj.t_end):.1f} after {int(traj.n_steps)} steps, {wall:.1f} s; wrote {csv_path}")
+    fig_path = out / "paper_flight.png"
+    plot_flights(flights, title="Kuleshov (2010) parameters and initial state: corrected vs printed equations", path=fig_path)
+    print(f"wrote {fig_path}\n")
+    rows = [
+        ("closest return after first turn (l)", lambda s: f"{float(s.closest_distance):.2f}"),
+        ("  ... at tau", lambda s: f"{float(s.t_closest):.0f}"),
+        ("  ... at (X1, Y1, Z1)", lambda s: "(" + ", ".join(f"{v:.1f}" for v in np.asarray(s.closest_point)) + ")"),
+        ("first turn: farthest point (l) at tau", lambda s: f"{float(s.far_distance):.1f} at {float(s.t_turn):.0f}"),
+        ("top height X1 (l) at tau", lambda s: f"{float(s.max_height):.1f} at {float(s.t_max_height):.0f}"),
+        ("final u", lambda s: f"{float(s.u_final):.4f}"),
+        ("final Omega3", lambda s: f"{float(s.Omega3_final):.4f}"),
+        ("end of flight tau", lambda s: f"{float(s.t_end):.1f}"),
+        ("solver status", lambda s: flights_status(s)),
+    ]
+
+    def flights_status(s):
+        from ._simulate import Status
+
+        return Status(int(s.status)).name
+
+    width = max(len(r[0]) for r in rows)
+    print(f"{'':{width}}  " + "  ".join(f"{m:>24}" for m in args.models))
+    for label, fn in rows:
+        print(f"{label:{width}}  " + "  ".join(f"{fn(summaries[m][0]):>24}" for m in args.models))
+    summary_json = {
+        m: {k: np.asarray(v).tolist() for k, v in s._asdict().items()} | {"wall_s": w} for m, (s, w) in summaries.items()
+    }
+    (out / "paper_summary.json").write_text(json.dumps(summary_json, indent=1))
+    return 0 if all(int(s.status) in (0, 1) for s, _ in summaries.values()) else 1
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="jaxboom", description="Boomerang flight simulator (Kuleshov 2010 model).")
+    sub = parser.add_subparsers(dest="command", required=True)
+    p = sub.add_parser("paper", help="fly the paper's boomerang with the corrected and the printed equations")
+    p.add_argument("--out", default="out", help="output folder for CSV, PNG and JSON (default: out)")
+    p.add_argument("--t1", type=float, default=10_000.0, help="final dimensionless time tau (default 10000)")
+    p.add_argument("--n-save", type=int, default=5001, help="number of saved samples (default 5001)")
+    p.add_argument("--rtol", type=float, default=1e-8)
+    p.add_argument("--atol", type=float, default=1e-10)
+    p.add_argument("--models", nargs="+", default=["averaged", "printed"], choices=["averaged", "printed"])
+    p.add_argument("--quiet", action="store_true", help="no progress bars")
+    p.set_defaults(func=_paper)
+    args = parser.parse_args(argv)
+    if args.command == "paper":
+        if not args.t1 > 0:
+            parser.error("--t1 must be positive")
+        if args.n_save < 3:
+            parser.error("--n-save must be at least 3")
+    return args.func(args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
