@@ -93,14 +93,15 @@ def euler_from_quat(q: Float[Array, "... 4"]) -> Float[Array, "... 3"]:
     return jnp.stack([theta, sigma, psi], axis=-1)
 
 
-def quat_rate(q: Float[Array, "4"], omega1, omega2, omega3) -> Float[Array, "4"]:
+def quat_rate(q: Float[Array, "... 4"], omega1, omega2, omega3) -> Float[Array, "... 4"]:
     """dq/dtau = 1/2 q (x) (0, omega) for the semi-body angular velocity (omega1, omega2, omega3)."""
-    w, x, y, z = q[0], q[1], q[2], q[3]
+    w, x, y, z = jnp.moveaxis(jnp.asarray(q), -1, 0)
     return 0.5 * jnp.stack(
         [
             -x * omega1 - y * omega2 - z * omega3,
             w * omega1 + y * omega3 - z * omega2,
             w * omega2 - x * omega3 + z * omega1,
             w * omega3 + x * omega2 - y * omega1,
-        ]
+        ],
+        axis=-1,
     )

@@ -39,7 +39,7 @@ def check_field(owner: str, name: str, value, *, lo=None, hi=None, lo_open=True,
     if hi is not None:
         bad |= (arr >= hi) if hi_open else (arr > hi)
     if np.any(bad):
-        first = arr[bad].flat[0] if arr.ndim else arr
+        first = (arr[bad].flat[0] if arr.ndim else arr).item()
         raise ValueError(
             f"{owner}.{name} must lie in {rng}, got {first!r}"
             + (f" ({int(bad.sum())} of {arr.size} entries out of range)" if arr.ndim else "")

@@ -44,8 +44,8 @@ class Params(eqx.Module):
     - ``eps`` in (0, 1]: the wing occupies x1 = x / l in [1 - eps, 1]
     - ``cx0, cx1, cy1``: cx(alpha) = cx0 + cx1 alpha^2, cy(alpha) = cy1 alpha
 
-    Every field may be a scalar or an array with a leading batch axis (use ``jax.vmap`` or
-    ``simulate_batch`` to fly a batch). Concrete values are validated on construction and by
+    Every field may be a scalar or an array with a leading batch axis (use ``jax.vmap`` over
+    :func:`jaxboom.simulate` to fly a batch). Concrete values are validated on construction and by
     :meth:`replace`; traced values (inside jit/vmap/grad) are not.
     """
 
@@ -87,9 +87,11 @@ class Params(eqx.Module):
 
     @staticmethod
     def describe(name: str) -> str:
-        """Meaning and allowed range of a field."""
+        """Meaning and allowed range of a field, e.g. ``"eps: wing span fraction ... (allowed (0, 1])"``."""
         lo, hi, lo_open, hi_open, meaning = _RANGES[name]
-        return meaning
+        rng = ("(" if lo_open else "[") + ("-inf" if lo is None else f"{lo:g}") + ", "
+        rng += ("inf" if hi is None else f"{hi:g}") + (")" if hi_open or hi is None else "]")
+        return f"{name}: {meaning} (allowed {rng})"
 
     def as_arrays(self, dtype=None) -> "Params":
         """Copy with every field a JAX array (dtype: default float dtype of JAX)."""

@@ -103,17 +103,18 @@ def _stalled_factory(u_min):
 
 
 def _check_inputs(params, state0, t0, t1, ts, rtol, atol):
-    for name, leaf in (("params", params), ("state0", state0)):
-        shapes = {jnp.shape(x) for x in jax.tree_util.tree_leaves(leaf)} - {(), (4,)}
-        if shapes:
-            raise ValueError(
-                f"simulate flies one boomerang but {name} has batched fields (shapes {sorted(shapes)}); "
-                "use jax.vmap(simulate) or simulate_batch for batches"
-            )
     if not isinstance(params, Params):
         raise TypeError(f"params must be a jaxboom.Params, got {type(params).__name__}")
     if not isinstance(state0, State):
         raise TypeError(f"state0 must be a jaxboom.State, got {type(state0).__name__}")
+    shapes = {f"params.{n}": jnp.shape(getattr(params, n)) for n in Params.fields()}
+    shapes |= {f"state0.{n}": jnp.shape(getattr(state0, n)) for n in State.fields() if n != "q"}
+    shapes["state0.q"] = jnp.shape(state0.q)[:-1]
+    batched = {n: s for n, s in shapes.items() if s != ()}
+    if batched:
+        raise ValueError(
+            f"simulate flies one boomerang but these fields are batched: {batched}; use jax.vmap(simulate) for batches"
+        )
     state0.validate()
     check_field("simulate", "rtol", rtol, lo=0.0)
     check_field("simulate", "atol", atol, lo=0.0)

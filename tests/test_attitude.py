@@ -232,7 +232,6 @@ def test_quat_rate_value():
     np.testing.assert_allclose(np.asarray(quat_rate(q, 1.0, 2.0, 3.0)), expected, atol=1e-15)
 
 
-@pytest.mark.xfail(strict=True, reason="BUG: quat_rate indexes q[0..3] and does not broadcast over leading axes")
 def test_quat_rate_broadcasts():
     qs = jnp.asarray(np.random.default_rng(2).normal(size=(3, 4)))
     expected = jax.vmap(lambda q: quat_rate(q, 0.1, 0.2, 0.3))(qs)

@@ -71,7 +71,6 @@ def test_eps_out_of_range(eps):
     assert got(excinfo) == eps
 
 
-@pytest.mark.xfail(strict=True, reason="BUG: scalar values are shown as a 0-d array repr (8 digits): 'got array(1.)'")
 def test_out_of_range_message_shows_scalar_value_exactly():
     with pytest.raises(ValueError, match=re.escape("Params.eps must lie in (0, 1], got 1.000000000001") + "$"):
         Params.paper().replace(eps=1.0 + 1e-12)
@@ -337,7 +336,7 @@ def test_simulate_unknown_model(params, state0):
 
 def test_simulate_batched_params(state0):
     pb = Params.paper().replace(cx0=np.array([0.01, 0.02]))
-    msg = "simulate flies one boomerang but params has batched fields (shapes [(2,)])"
+    msg = "simulate flies one boomerang but these fields are batched: {'params.cx0': (2,)}"
     with pytest.raises(ValueError, match="^" + re.escape(msg)) as excinfo:
         jaxboom.simulate(pb, state0, 1.0)
     assert "jax.vmap(simulate)" in str(excinfo.value)
@@ -345,21 +344,22 @@ def test_simulate_batched_params(state0):
 
 def test_simulate_batched_state(params):
     sb = State.paper().replace(u=np.array([1.0, 0.9]))
-    msg = "simulate flies one boomerang but state0 has batched fields (shapes [(2,)])"
+    msg = "simulate flies one boomerang but these fields are batched: {'state0.u': (2,)}"
     with pytest.raises(ValueError, match="^" + re.escape(msg)) as excinfo:
         jaxboom.simulate(params, sb, 1.0)
     assert "jax.vmap(simulate)" in str(excinfo.value)
 
 
-@pytest.mark.xfail(strict=True, reason="BUG: shape (4,) is exempt from the batch check for every leaf, not only q")
 @pytest.mark.parametrize("which", ["params", "state0"])
 def test_simulate_batch_of_four_is_reported_as_batched(which):
     p, s = Params.paper(), State.paper()
     if which == "params":
         p = p.replace(cx0=np.full(4, 0.01))
+        msg = "these fields are batched: {'params.cx0': (4,)}"
     else:
         s = s.replace(u=np.ones(4), X1=np.full(4, 20.0))
-    with pytest.raises(ValueError, match=re.escape(f"simulate flies one boomerang but {which} has batched fields")):
+        msg = "these fields are batched: {'state0.u': (4,), 'state0.X1': (4,)}"
+    with pytest.raises(ValueError, match=re.escape(msg)):
         jaxboom.simulate(p, s, 1.0)
 
 
