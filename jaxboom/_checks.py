@@ -2,8 +2,8 @@
 
 from __future__ import annotations
 
-import numpy as np
 import jax
+import numpy as np
 
 __all__ = ["is_concrete", "check_field"]
 

@@ -11,7 +11,24 @@ from ._simulate import Trajectory
 
 __all__ = ["write_csv", "CSV_COLUMNS"]
 
-CSV_COLUMNS = ("tau", "X1", "Y1", "Z1", "u", "phi", "omega1", "omega2", "Omega3", "theta", "sigma", "psi", "q_w", "q_x", "q_y", "q_z")
+CSV_COLUMNS = (
+    "tau",
+    "X1",
+    "Y1",
+    "Z1",
+    "u",
+    "phi",
+    "omega1",
+    "omega2",
+    "Omega3",
+    "theta",
+    "sigma",
+    "psi",
+    "q_w",
+    "q_x",
+    "q_y",
+    "q_z",
+)
 
 
 def write_csv(traj: Trajectory, path) -> pathlib.Path:
@@ -24,7 +41,9 @@ def write_csv(traj: Trajectory, path) -> pathlib.Path:
         raise ValueError("write_csv takes one trajectory; index a batched Trajectory first")
     ok = np.asarray(traj.reached)
     st = traj.state
-    cols = [np.asarray(traj.ts)] + [np.asarray(getattr(st, n)) for n in ("X1", "Y1", "Z1", "u", "phi", "omega1", "omega2", "Omega3")]
+    cols = [np.asarray(traj.ts)] + [
+        np.asarray(getattr(st, n)) for n in ("X1", "Y1", "Z1", "u", "phi", "omega1", "omega2", "Omega3")
+    ]
     cols += list(np.asarray(traj.euler).T) + list(np.asarray(st.q).T)
     data = np.stack(cols, axis=-1)[ok]
     with path.open("w", newline="") as fh:

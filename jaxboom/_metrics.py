@@ -77,7 +77,9 @@ def flight_summary(traj: Trajectory, launch: ArrayLike | None = None) -> FlightS
     la, lb, lc = 0.5 * s * (s - 1), 1 - s * s, 0.5 * s * (s + 1)
     pa, pb, pc = (jnp.take_along_axis(pos_ok, k[..., None, None], axis=-2)[..., 0, :] for k in (j - 1, j, j + 1))
     p_interp = la[..., None] * pa + lb[..., None] * pb + lc[..., None] * pc
-    p_min = jnp.where(interior[..., None], p_interp, jnp.take_along_axis(pos_ok, i_min[..., None, None], axis=-2)[..., 0, :])
+    p_min = jnp.where(
+        interior[..., None], p_interp, jnp.take_along_axis(pos_ok, i_min[..., None, None], axis=-2)[..., 0, :]
+    )
     height = jnp.where(ok, pos[..., 0], -jnp.inf)
     i_top = jnp.argmax(height, axis=-1)
     return FlightSummary(

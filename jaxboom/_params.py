@@ -6,7 +6,7 @@ import dataclasses
 
 import equinox as eqx
 import jax.numpy as jnp
-from jaxtyping import Array, ArrayLike, Float
+from jaxtyping import ArrayLike, Float
 
 from ._checks import check_field
 
@@ -65,7 +65,7 @@ class Params(eqx.Module):
             check_field("Params", name, getattr(self, name), lo=lo, hi=hi, lo_open=lo_open, hi_open=hi_open)
 
     @classmethod
-    def paper(cls) -> "Params":
+    def paper(cls) -> Params:
         """The values of Kuleshov (2010), sec. 2, as printed.
 
         chi=1.7, J=2, k=0.00004, e=0.1, mu=0.1, beta=0.034, eps=0.2, cx0=0.01, cx1=4, cy1=5.
@@ -73,7 +73,7 @@ class Params(eqx.Module):
         """
         return cls(chi=1.7, J=2.0, k=0.00004, e=0.1, mu=0.1, beta=0.034, eps=0.2, cx0=0.01, cx1=4.0, cy1=5.0)
 
-    def replace(self, **changes) -> "Params":
+    def replace(self, **changes) -> Params:
         """A validated copy with ``changes`` applied; unknown names raise ``ValueError``."""
         unknown = set(changes) - set(_RANGES)
         if unknown:
@@ -93,7 +93,7 @@ class Params(eqx.Module):
         rng += ("inf" if hi is None else f"{hi:g}") + (")" if hi_open or hi is None else "]")
         return f"{name}: {meaning} (allowed {rng})"
 
-    def as_arrays(self, dtype=None) -> "Params":
+    def as_arrays(self, dtype=None) -> Params:
         """Copy with every field a JAX array (dtype: default float dtype of JAX)."""
         return jax_tree_asarray(self, dtype)
 

@@ -53,7 +53,7 @@ def omega3(params: Params, u, phi, omega2, f_xi, p1) -> Array:
     return (omega2 * jnp.sin(phi) + (params.k * p1 - f_xi) / u) / jnp.cos(phi)
 
 
-def velocity_in_fixed_frame(R: Float[Array, "3 3"], u, cphi, sphi) -> Float[Array, "3"]:
+def velocity_in_fixed_frame(R: Float[Array, "3 3"], u, cphi, sphi) -> Float[Array, 3]:
     """u R (0, cos phi, sin phi): d(X1, Y1, Z1)/dtau."""
     return u * (R[:, 1] * cphi + R[:, 2] * sphi)
 

@@ -223,7 +223,9 @@ def simulate(
     t_end = sol.ts[0][0]
     states, save_ts = (sol.ys[1], sol.ts[1]) if keep_ts else (sol.ys[0], sol.ts[0])
     status = _status(sol, final, stop_at_ground)
-    return Trajectory(ts=save_ts, state=states, final=final, t_end=t_end, status=status, n_steps=sol.stats["num_accepted_steps"])
+    return Trajectory(
+        ts=save_ts, state=states, final=final, t_end=t_end, status=status, n_steps=sol.stats["num_accepted_steps"]
+    )
 
 
 def _progress_meter(progress) -> diffrax.AbstractProgressMeter:

@@ -59,7 +59,7 @@ class State(eqx.Module):
         theta=0.0,
         sigma=0.0,
         psi=0.0,
-    ) -> "State":
+    ) -> State:
         """Build a validated state from the paper's Euler angles (rad).
 
         ``u`` must be positive and every value finite; ``|sigma| < pi/2`` is not required
@@ -68,20 +68,36 @@ class State(eqx.Module):
         for name, val in (("theta", theta), ("sigma", sigma), ("psi", psi)):
             check_field("State", name, val)
         state = cls(
-            u=u, phi=phi, omega1=omega1, omega2=omega2, Omega3=Omega3, X1=X1, Y1=Y1, Z1=Z1,
+            u=u,
+            phi=phi,
+            omega1=omega1,
+            omega2=omega2,
+            Omega3=Omega3,
+            X1=X1,
+            Y1=Y1,
+            Z1=Z1,
             q=quat_from_euler(theta, sigma, psi),
         )
         return state.validate()
 
     @classmethod
-    def paper(cls) -> "State":
+    def paper(cls) -> State:
         """Kuleshov (2010), sec. 2: u=1, omega=0, Omega3=1.5, X1=20, Y1=Z1=0, phi=psi=sigma=0, theta=pi/6."""
         return cls.from_euler(
-            u=1.0, phi=0.0, omega1=0.0, omega2=0.0, Omega3=1.5, X1=20.0, Y1=0.0, Z1=0.0,
-            theta=math.pi / 6, sigma=0.0, psi=0.0,
+            u=1.0,
+            phi=0.0,
+            omega1=0.0,
+            omega2=0.0,
+            Omega3=1.5,
+            X1=20.0,
+            Y1=0.0,
+            Z1=0.0,
+            theta=math.pi / 6,
+            sigma=0.0,
+            psi=0.0,
         )
 
-    def validate(self) -> "State":
+    def validate(self) -> State:
         """Raise ``ValueError`` for concrete non-finite values, u <= 0 or a q of the wrong shape."""
         check_field("State", "u", self.u, lo=0.0)
         for name in _SCALARS[1:]:
@@ -95,7 +111,7 @@ class State(eqx.Module):
                 raise ValueError("State.q must be a non-zero quaternion (it is normalised on use)")
         return self
 
-    def replace(self, **changes) -> "State":
+    def replace(self, **changes) -> State:
         """A validated copy with ``changes`` applied (Euler angles are not fields: use from_euler)."""
         unknown = set(changes) - set(_SCALARS) - {"q"}
         if unknown:

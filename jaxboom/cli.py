@@ -31,15 +31,20 @@ def _paper(args: argparse.Namespace) -> int:
     for model in args.models:
         print(f"flying model={model!r} to tau={args.t1:g} (rtol={args.rtol:g}, atol={args.atol:g}) ...", flush=True)
         t0 = time.perf_counter()
-        traj = simulate(params, state0, args.t1, ts=ts, model=model, rtol=args.rtol, atol=args.atol, progress=not args.quiet)
+        traj = simulate(
+            params, state0, args.t1, ts=ts, model=model, rtol=args.rtol, atol=args.atol, progress=not args.quiet
+        )
         traj = jax.block_until_ready(traj)
         wall = time.perf_counter() - t0
         flights[model] = traj
         summaries[model] = (flight_summary(traj), wall)
         csv_path = write_csv(traj, out / f"paper_{model}.csv")
-        print(f"  {traj.messages()} at tau={float(traj.t_end):.1f} after {int(traj.n_steps)} steps, {wall:.1f} s; wrote {csv_path}")
+        steps = int(traj.n_steps)
+        print(f"  {traj.messages()} at tau={float(traj.t_end):.1f} after {steps} steps, {wall:.1f} s; wrote {csv_path}")
     fig_path = out / "paper_flight.png"
-    plot_flights(flights, title="Kuleshov (2010) parameters and initial state: corrected vs printed equations", path=fig_path)
+    plot_flights(
+        flights, title="Kuleshov (2010) parameters and initial state: corrected vs printed equations", path=fig_path
+    )
     print(f"wrote {fig_path}\n")
     rows = [
         ("closest return after first turn (l)", lambda s: f"{float(s.closest_distance):.2f}"),
@@ -63,7 +68,8 @@ def _paper(args: argparse.Namespace) -> int:
     for label, fn in rows:
         print(f"{label:{width}}  " + "  ".join(f"{fn(summaries[m][0]):>24}" for m in args.models))
     summary_json = {
-        m: {k: np.asarray(v).tolist() for k, v in s._asdict().items()} | {"wall_s": w} for m, (s, w) in summaries.items()
+        m: {k: np.asarray(v).tolist() for k, v in s._asdict().items()} | {"wall_s": w}
+        for m, (s, w) in summaries.items()
     }
     (out / "paper_summary.json").write_text(json.dumps(summary_json, indent=1))
     return 0 if all(int(s.status) in (0, 1) for s, _ in summaries.values()) else 1

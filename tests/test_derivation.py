@@ -33,16 +33,34 @@ NAMES = ("f_xi", "f_eta", "f_zeta", "m_xi", "m_eta", "m_zeta")
 def _random_points(rng, n):
     """Random parameters and states (not small: the polynomial identity must hold everywhere)."""
     return dict(
-        u=rng.uniform(0.2, 2.0, n), Omega3=rng.uniform(0.5, 3.0, n), phi=rng.uniform(-0.5, 0.5, n),
-        omega1=rng.uniform(-0.5, 0.5, n), omega2=rng.uniform(-0.5, 0.5, n), beta=rng.uniform(-0.2, 0.2, n),
-        eps=rng.uniform(0.05, 1.0, n), e=rng.uniform(-0.3, 0.3, n), mu=rng.uniform(0.01, 1.0, n),
-        cx0=rng.uniform(0.0, 0.1, n), cx1=rng.uniform(0.0, 8.0, n), cy1=rng.uniform(0.0, 8.0, n),
+        u=rng.uniform(0.2, 2.0, n),
+        Omega3=rng.uniform(0.5, 3.0, n),
+        phi=rng.uniform(-0.5, 0.5, n),
+        omega1=rng.uniform(-0.5, 0.5, n),
+        omega2=rng.uniform(-0.5, 0.5, n),
+        beta=rng.uniform(-0.2, 0.2, n),
+        eps=rng.uniform(0.05, 1.0, n),
+        e=rng.uniform(-0.3, 0.3, n),
+        mu=rng.uniform(0.01, 1.0, n),
+        cx0=rng.uniform(0.0, 0.1, n),
+        cx1=rng.uniform(0.0, 8.0, n),
+        cy1=rng.uniform(0.0, 8.0, n),
     )
 
 
 def _params(pt):
-    return jb.Params(chi=1.7, J=2.0, k=0.0, e=pt["e"], mu=pt["mu"], beta=pt["beta"], eps=pt["eps"],
-                     cx0=pt["cx0"], cx1=pt["cx1"], cy1=pt["cy1"])
+    return jb.Params(
+        chi=1.7,
+        J=2.0,
+        k=0.0,
+        e=pt["e"],
+        mu=pt["mu"],
+        beta=pt["beta"],
+        eps=pt["eps"],
+        cx0=pt["cx0"],
+        cx1=pt["cx1"],
+        cy1=pt["cy1"],
+    )
 
 
 def test_json_has_all_loads():
@@ -73,22 +91,85 @@ def test_printed_rhs_equals_transcription():
     chi, J = rng.uniform(0.5, 3.0, n), rng.uniform(1.0, 2.5, n)
     q = rng.normal(size=(n, 4))
     q /= np.linalg.norm(q, axis=1, keepdims=True)
-    P = jb.Params(chi=chi, J=J, k=k, e=pt["e"], mu=pt["mu"], beta=pt["beta"], eps=pt["eps"],
-                  cx0=pt["cx0"], cx1=pt["cx1"], cy1=pt["cy1"])
-    S = jb.State(u=pt["u"], phi=pt["phi"], omega1=pt["omega1"], omega2=pt["omega2"], Omega3=pt["Omega3"],
-                 X1=np.ones(n), Y1=np.zeros(n), Z1=np.zeros(n), q=q)
+    P = jb.Params(
+        chi=chi,
+        J=J,
+        k=k,
+        e=pt["e"],
+        mu=pt["mu"],
+        beta=pt["beta"],
+        eps=pt["eps"],
+        cx0=pt["cx0"],
+        cx1=pt["cx1"],
+        cy1=pt["cy1"],
+    )
+    S = jb.State(
+        u=pt["u"],
+        phi=pt["phi"],
+        omega1=pt["omega1"],
+        omega2=pt["omega2"],
+        Omega3=pt["Omega3"],
+        X1=np.ones(n),
+        Y1=np.zeros(n),
+        Z1=np.zeros(n),
+        q=q,
+    )
     d = jax.vmap(printed.rhs, in_axes=(None, 0, 0))(0.0, S, P)
     R = np.asarray(jb.rotation_matrix(jnp.asarray(q)))
     eqs = D.printed_equations()
-    sy = [D.u, D.W3, D.phi, D.w1, D.w2, D.beta, D.eps, D.e, D.mu, D.chi, D.J, D.k, D.cx0, D.cx1, D.cy1, D.p1, D.p2, D.p3]
-    vals = [pt["u"], pt["Omega3"], pt["phi"], pt["omega1"], pt["omega2"], pt["beta"], pt["eps"], pt["e"], pt["mu"],
-            chi, J, k, pt["cx0"], pt["cx1"], pt["cy1"], R[:, 0, 0], R[:, 0, 1], R[:, 0, 2]]
-    for name, field in (("du", "u"), ("dphi", "phi"), ("domega1", "omega1"), ("domega2", "omega2"), ("dOmega3", "Omega3")):
+    sy = [
+        D.u,
+        D.W3,
+        D.phi,
+        D.w1,
+        D.w2,
+        D.beta,
+        D.eps,
+        D.e,
+        D.mu,
+        D.chi,
+        D.J,
+        D.k,
+        D.cx0,
+        D.cx1,
+        D.cy1,
+        D.p1,
+        D.p2,
+        D.p3,
+    ]
+    vals = [
+        pt["u"],
+        pt["Omega3"],
+        pt["phi"],
+        pt["omega1"],
+        pt["omega2"],
+        pt["beta"],
+        pt["eps"],
+        pt["e"],
+        pt["mu"],
+        chi,
+        J,
+        k,
+        pt["cx0"],
+        pt["cx1"],
+        pt["cy1"],
+        R[:, 0, 0],
+        R[:, 0, 1],
+        R[:, 0, 2],
+    ]
+    for name, field in (
+        ("du", "u"),
+        ("dphi", "phi"),
+        ("domega1", "omega1"),
+        ("domega2", "omega2"),
+        ("dOmega3", "Omega3"),
+    ):
         want = sp.lambdify(sy, eqs[name], "numpy")(*vals)
         np.testing.assert_allclose(np.asarray(getattr(d, field)), want, rtol=1e-11, atol=1e-14, err_msg=name)
 
 
 # --- independent numerical check: exact strip quadrature ---------------------------------------
+
 
 def _strip_loads(p, u, phi, w1, w2, W3, n_x=24, n_g=64):
     """Exact gamma-averaged strip-theory loads of 4 wings (numpy, no expansion at all)."""
@@ -108,8 +189,12 @@ def _strip_loads(p, u, phi, w1, w2, W3, n_x=24, n_g=64):
     f3 = 0.5 * V * (-cx * v3 + cy * v2)
     cg, sg = np.cos(G), np.sin(G)
     per = {
-        "f_xi": -f2 * sg, "f_eta": f2 * cg, "f_zeta": f3,
-        "m_xi": e * f3 * cg + X * f3 * sg, "m_eta": e * f3 * sg - X * f3 * cg, "m_zeta": X * f2,
+        "f_xi": -f2 * sg,
+        "f_eta": f2 * cg,
+        "f_zeta": f3,
+        "m_xi": e * f3 * cg + X * f3 * sg,
+        "m_eta": e * f3 * sg - X * f3 * cg,
+        "m_zeta": X * f2,
     }
     return {k: 4 * p["mu"] * np.sum(wx[:, None] * v) / n_g for k, v in per.items()}
 
@@ -120,8 +205,12 @@ ODD = ("f_zeta", "m_xi", "m_eta")
 @pytest.mark.parametrize("seed", [0, 1, 2])
 def test_closed_form_error_scales_like_delta_cubed_and_fourth(seed):
     rng = np.random.default_rng(seed)
-    base = dict(beta=rng.uniform(0.5, 1.0) * rng.choice([-1, 1]), phi=rng.uniform(-1, 1),
-                w1=rng.uniform(-1, 1), w2=rng.uniform(-1, 1))
+    base = dict(
+        beta=rng.uniform(0.5, 1.0) * rng.choice([-1, 1]),
+        phi=rng.uniform(-1, 1),
+        w1=rng.uniform(-1, 1),
+        w2=rng.uniform(-1, 1),
+    )
     p = dict(mu=0.1, e=0.1, eps=0.2, cx0=0.01, cx1=4.0, cy1=5.0)
     u, W3 = 1.0, 1.5
     errs = {k: [] for k in NAMES}

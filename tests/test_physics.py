@@ -11,7 +11,6 @@
 import math
 
 import diffrax
-import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
@@ -72,9 +71,11 @@ def test_initial_attitude_rate(paper_params, paper_state):
 
 # --- vacuum limits -------------------------------------------------------------------------
 
+
 def _vacuum_state():
-    return jb.State.from_euler(u=0.8, phi=0.2, omega1=0.3, omega2=-0.2, Omega3=1.5, X1=10.0, Y1=1.0, Z1=-2.0,
-                               theta=0.4, sigma=-0.7, psi=1.1)
+    return jb.State.from_euler(
+        u=0.8, phi=0.2, omega1=0.3, omega2=-0.2, Omega3=1.5, X1=10.0, Y1=1.0, Z1=-2.0, theta=0.4, sigma=-0.7, psi=1.1
+    )
 
 
 def _inertial(traj, J):
@@ -100,7 +101,9 @@ def test_vacuum_invariants(k, model="averaged"):
     v0 = v[0]
     ex = np.array([1.0, 0.0, 0.0])
     np.testing.assert_allclose(v, v0 - k * t * ex, atol=1e-9)
-    np.testing.assert_allclose(np.asarray(tr.position), np.asarray(s0.position) + v0 * t - 0.5 * k * t**2 * ex, atol=1e-8)
+    np.testing.assert_allclose(
+        np.asarray(tr.position), np.asarray(s0.position) + v0 * t - 0.5 * k * t**2 * ex, atol=1e-8
+    )
     np.testing.assert_allclose(G, np.broadcast_to(G[0], G.shape), atol=1e-9)
     np.testing.assert_allclose(np.asarray(tr.state.Omega3), 1.5, atol=1e-12)
     w2 = np.asarray(tr.state.omega1) ** 2 + np.asarray(tr.state.omega2) ** 2
@@ -136,6 +139,7 @@ def test_vacuum_loads_vanish():
 
 # --- quaternion vs the paper's Euler-angle equations ---------------------------------------
 
+
 def _euler_rhs(t, y, P):
     """Independent implementation of the paper's equations with Euler angles in the state.
 
@@ -168,8 +172,15 @@ def euler_vs_quaternion(paper_params, paper_state):
     ts = jnp.linspace(0.0, t1, 801)
     y0 = jnp.array([1.0, 0.0, 0.0, 0.0, 1.5, 20.0, 0.0, 0.0, math.pi / 6, 0.0, 0.0])
     sol = diffrax.diffeqsolve(
-        diffrax.ODETerm(_euler_rhs), diffrax.Dopri8(), 0.0, t1, None, y0, args=paper_params,
-        saveat=diffrax.SaveAt(ts=ts), stepsize_controller=diffrax.PIDController(rtol=1e-12, atol=1e-13),
+        diffrax.ODETerm(_euler_rhs),
+        diffrax.Dopri8(),
+        0.0,
+        t1,
+        None,
+        y0,
+        args=paper_params,
+        saveat=diffrax.SaveAt(ts=ts),
+        stepsize_controller=diffrax.PIDController(rtol=1e-12, atol=1e-13),
         max_steps=200_000,
     )
     tr = jb.simulate(paper_params, paper_state, t1, ts=ts, rtol=1e-12, atol=1e-13, solver=diffrax.Dopri8())
@@ -212,6 +223,7 @@ def test_rotation_about_vertical_is_a_symmetry_through_gimbal_lock(paper_params)
 
 
 # --- convergence ---------------------------------------------------------------------------
+
 
 @pytest.fixture(scope="module")
 def reference_1000(paper_params, paper_state):

@@ -59,9 +59,7 @@ def taylor2(expr: sp.Expr) -> sp.Expr:
 
 def gamma_average(expr: sp.Expr) -> sp.Expr:
     """Exact (1/2pi) integral over gamma of a polynomial in cos(gamma), sin(gamma)."""
-    ez = sp.expand(
-        expr.subs({sp.cos(g): (z + 1 / z) / 2, sp.sin(g): (z - 1 / z) / (2 * sp.I)}), z
-    )
+    ez = sp.expand(expr.subs({sp.cos(g): (z + 1 / z) / 2, sp.sin(g): (z - 1 / z) / (2 * sp.I)}), z)
     return sp.expand(sp.Poly(sp.expand(ez * z**40), z).coeff_monomial(z**40))
 
 
@@ -82,9 +80,7 @@ def derive_loads() -> dict[str, sp.Expr]:
     """The six gamma-averaged loads (4 wings), polynomials of degree <= 2 in beta, phi, omega1, omega2."""
     # Element velocity components in the wing's e2, e3 directions (dimensionless, V0 units).
     v2 = w + u * (sp.cos(dl * phi) - 1) * sp.cos(g)
-    v3 = u * sp.sin(dl * phi) + dl * (
-        (w1 * x + w2 * e) * sp.sin(g) + (w1 * e - w2 * x) * sp.cos(g)
-    )
+    v3 = u * sp.sin(dl * phi) + dl * ((w1 * x + w2 * e) * sp.sin(g) + (w1 * e - w2 * x) * sp.cos(g))
     alpha = dl * beta - sp.atan(v3 / v2)
     vabs = sp.sqrt(v2**2 + v3**2)
     cx = cx0 + cx1 * alpha**2
@@ -225,9 +221,7 @@ def compare(derived: dict[str, sp.Expr], printed: dict[str, sp.Expr]) -> tuple[s
 def to_json(loads: dict[str, sp.Expr]) -> dict:
     data = {"symbols": [str(s) for s in (u, W3, phi, w1, w2, beta, eps, e, mu, cx0, cx1, cy1)]}
     data["n_wings"] = N_WINGS
-    data["loads"] = {
-        name: [[str(c), str(m)] for m, c in split_terms(ex).items()] for name, ex in loads.items()
-    }
+    data["loads"] = {name: [[str(c), str(m)] for m, c in split_terms(ex).items()] for name, ex in loads.items()}
     return data
 
 

@@ -48,7 +48,9 @@ def span_integrals(eps, e):
     return E1, E2, E3, E2 * q, E2 * (q + 2 * e * e)
 
 
-def loads(params: Params, u: ArrayLike, phi: ArrayLike, omega1: ArrayLike, omega2: ArrayLike, Omega3: ArrayLike) -> Loads:
+def loads(
+    params: Params, u: ArrayLike, phi: ArrayLike, omega1: ArrayLike, omega2: ArrayLike, Omega3: ArrayLike
+) -> Loads:
     """Gamma-averaged loads of the 4 wings (closed form above), dimensionless as in :class:`Loads`."""
     p = params
     E1, E2, E3, E4, E4e = span_integrals(p.eps, p.e)
@@ -62,7 +64,9 @@ def loads(params: Params, u: ArrayLike, phi: ArrayLike, omega1: ArrayLike, omega
     # Recurring combinations of the transverse rates.
     s_eta = 0.5 * E2 * omega2 - e * E1 * omega1  # appears in f_eta and f_zeta
     r_b = 0.5 * e * E2 * omega1 - E3 / 3 * omega2  # appears in f_eta and m_zeta
-    f_xi = mu * (-a * W3b * (E3 / 3 * omega1 + 0.5 * e * E2 * omega2) + b * uphi * (0.5 * E2 * omega1 + e * E1 * omega2))
+    f_xi = mu * (
+        -a * W3b * (E3 / 3 * omega1 + 0.5 * e * E2 * omega2) + b * uphi * (0.5 * E2 * omega1 + e * E1 * omega2)
+    )
     f_eta = mu * (
         -E2 * u * Omega3 * (p.cx0 * (1 - 0.5 * phi * phi) + p.cx1 * beta * beta)
         + a * E1 * u * uphi * beta
