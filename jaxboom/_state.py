@@ -7,6 +7,7 @@ import math
 
 import equinox as eqx
 import jax.numpy as jnp
+import numpy as np
 from jaxtyping import Array, ArrayLike, Float
 
 from ._attitude import euler_from_quat, normalise, quat_from_euler
@@ -103,11 +104,11 @@ class State(eqx.Module):
         for name in _SCALARS[1:]:
             check_field("State", name, getattr(self, name))
         if is_concrete(self.q):
-            if jnp.shape(self.q)[-1:] != (4,):
-                raise ValueError(f"State.q must have a trailing axis of length 4, got shape {jnp.shape(self.q)}")
+            if np.shape(self.q)[-1:] != (4,):
+                raise ValueError(f"State.q must have a trailing axis of length 4, got shape {np.shape(self.q)}")
             check_field("State", "q", self.q)
-            norm = jnp.linalg.norm(jnp.asarray(self.q), axis=-1)
-            if bool(jnp.any(norm < 1e-6)):
+            norm = np.linalg.norm(np.asarray(self.q), axis=-1)
+            if np.any(norm < 1e-6):
                 raise ValueError("State.q must be a non-zero quaternion (it is normalised on use)")
         return self
 

@@ -1,0 +1,36 @@
+"""One test per bug fixed during development (each failed before its fix)."""
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+import jaxboom as jb
+
+
+def test_jit_closure_over_concrete_state():
+    """State.validate ran jnp ops on a closed-over state under jit -> TracerBoolConversionError."""
+    s0 = jb.State.paper()
+
+    @jax.jit
+    def fly(cy1):
+        return jb.simulate(jb.Params.paper().replace(cy1=cy1), s0, 5.0).final.Y1
+
+    assert np.isfinite(float(fly(5.0)))
+
+
+def test_ground_event_with_ts_keeps_the_landing_state():
+    """With SaveAt(ts=..., t1=True) diffrax put the event state after the reached ts, so
+    ``final`` read the inf padding. Separate SubSaveAts fixed it."""
+    P = jb.Params.paper().replace(k=0.05)
+    tr = jb.simulate(P, jb.State.paper(), 2000.0, ts=jnp.linspace(0.0, 2000.0, 11))
+    assert int(tr.status) == jb.Status.GROUND
+    assert np.isfinite(float(tr.t_end)) and float(tr.t_end) < 200.0
+    assert abs(float(tr.final.X1)) < 1e-9
+    assert np.asarray(tr.reached).tolist() == [True] + [False] * 10
+
+
+def test_quat_rate_broadcasts_over_leading_axes():
+    """quat_rate indexed q[0..3] and silently mixed batch rows for q of shape (n, 4)."""
+    qs = jnp.asarray(np.random.default_rng(0).normal(size=(3, 4)))
+    want = jnp.stack([jb._attitude.quat_rate(q, 0.1, 0.2, 0.3) for q in qs])
+    np.testing.assert_allclose(np.asarray(jb._attitude.quat_rate(qs, 0.1, 0.2, 0.3)), np.asarray(want), atol=1e-15)
