@@ -16,7 +16,8 @@ class FlightSummary(NamedTuple):
     """Summary of one flight (dimensionless: lengths in l, times in l / V0).
 
     - ``t_turn``, ``far_distance``: time and distance of the first local maximum of the
-      distance from the launch point (the far end of the first loop);
+      distance from the launch point (the far end of the first loop); the last reached sample
+      when the distance never decreases (then the "closest return" is that same point);
     - ``t_closest``, ``closest_distance``, ``closest_point``: the smallest distance from the
       launch point after ``t_turn`` (refined between samples by a parabola through the three
       samples around the minimum of the squared distance);
@@ -57,7 +58,8 @@ def flight_summary(traj: Trajectory, launch: ArrayLike | None = None) -> FlightS
     idx = jnp.arange(n)
     # First local maximum of the distance (first sample followed by a decrease).
     dec = (jnp.diff(d2, axis=-1) < 0) & ok[..., 1:]
-    i_turn = jnp.where(jnp.any(dec, axis=-1), jnp.argmax(dec, axis=-1), n - 1)
+    last = jnp.max(jnp.where(ok, idx, 0), axis=-1)  # last sample reached before the flight ended
+    i_turn = jnp.where(jnp.any(dec, axis=-1), jnp.argmax(dec, axis=-1), last)
     after = (idx >= i_turn[..., None]) & ok
     i_min = jnp.argmin(jnp.where(after, d2, jnp.inf), axis=-1)
     # Parabolic refinement on the three samples around i_min (skipped at the ends).

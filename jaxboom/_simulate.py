@@ -95,11 +95,13 @@ def _ground(t, y, args, **kwargs):
     return y.X1
 
 
-def _stalled_factory(u_min):
-    def _stalled(t, y, args, **kwargs):
-        return (y.u < u_min) | ~_all_finite(y)
+class _Stalled(eqx.Module):
+    """Boolean event: u below ``u_min`` or a non-finite state (u_min is data, so jit caches hit)."""
 
-    return _stalled
+    u_min: Array
+
+    def __call__(self, t, y, args, **kwargs):
+        return (y.u < self.u_min) | ~_all_finite(y)
 
 
 def _check_inputs(params, state0, t0, t1, ts, rtol, atol):
@@ -192,7 +194,8 @@ def simulate(
     dtype = jnp.result_type(state0.u, float)
     t0 = jnp.asarray(t0, dtype)
     t1 = jnp.asarray(t1, dtype)
-    conds = (_ground, _stalled_factory(u_min)) if stop_at_ground else (_stalled_factory(u_min),)
+    stalled = _Stalled(jnp.asarray(u_min, dtype))
+    conds = (_ground, stalled) if stop_at_ground else (stalled,)
     event = diffrax.Event(
         cond_fn=conds,
         root_finder=optx.Newton(rtol=rtol, atol=atol),

@@ -1,0 +1,164 @@
+"""``jaxboom paper`` end to end: files written, CSV layout, printed table, JSON summary, argument errors.
+
+The command runs once (module-scoped fixture, a short flight: tau = 300, 61 samples) and
+the tests inspect what it wrote and printed.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import csv
+import io
+import json
+
+import numpy as np
+import pytest
+
+import jaxboom.cli
+from jaxboom._io import CSV_COLUMNS
+
+T1 = 300.0
+N_SAVE = 61
+MODELS = ("averaged", "printed")
+SUMMARY_KEYS = {
+    "t_turn",
+    "far_distance",
+    "t_closest",
+    "closest_distance",
+    "closest_point",
+    "max_height",
+    "t_max_height",
+    "u_final",
+    "Omega3_final",
+    "t_end",
+    "status",
+    "wall_s",
+}
+
+
+@pytest.fixture(scope="module")
+def run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("cli")
+    buf = io.StringIO()
+    with contextlib.redirect_stdout(buf):
+        rc = jaxboom.cli.main(["paper", "--out", str(out), "--t1", "300", "--n-save", str(N_SAVE), "--quiet"])
+    return rc, out, buf.getvalue()
+
+
+def read_csv(path):
+    with path.open(newline="") as fh:
+        rows = list(csv.reader(fh))
+    return rows[0], np.array(rows[1:], dtype=float)
+
+
+def table_row(stdout: str, label: str) -> list[str]:
+    """The cells of the printed summary row that starts with ``label`` (one per model)."""
+    lines = [ln for ln in stdout.splitlines() if ln.startswith(label)]
+    assert len(lines) == 1, (label, lines)
+    return lines[0][len(label) :].split()
+
+
+def test_return_code_and_files(run):
+    rc, out, _ = run
+    assert rc == 0
+    names = {p.name for p in out.iterdir()}
+    assert {"paper_averaged.csv", "paper_printed.csv", "paper_flight.png", "paper_summary.json"} <= names
+    png = (out / "paper_flight.png").read_bytes()
+    assert png[:8] == b"\x89PNG\r\n\x1a\n"
+    assert len(png) > 10_000  # a real figure, not an empty file
+
+
+@pytest.mark.parametrize("model", MODELS)
+def test_csv(run, model):
+    _, out, _ = run
+    header, data = read_csv(out / f"paper_{model}.csv")
+    assert tuple(header) == CSV_COLUMNS
+    assert header[0] == "tau" and len(header) == 16
+    assert data.shape == (N_SAVE, len(CSV_COLUMNS))
+    tau = data[:, 0]
+    assert tau[0] == 0.0 and tau[-1] == T1
+    np.testing.assert_allclose(np.diff(tau), T1 / (N_SAVE - 1), rtol=1e-9)
+    assert np.all(np.isfinite(data))
+    # first row is the paper's launch state: u=1, X1=20, Omega3=1.5, theta=pi/6, q=(cos pi/12, 0, sin pi/12, 0)
+    first = dict(zip(header, data[0], strict=True))
+    assert (first["u"], first["X1"], first["Y1"], first["Omega3"]) == (1.0, 20.0, 0.0, 1.5)
+    assert first["theta"] == pytest.approx(np.pi / 6, abs=1e-11)
+    # unit quaternions throughout
+    np.testing.assert_allclose(np.linalg.norm(data[:, 12:16], axis=1), 1.0, atol=1e-9)
+    assert data[-1, header.index("Y1")] > 100.0  # it flew
+
+
+def test_csv_models_differ(run):
+    _, out, _ = run
+    _, a = read_csv(out / "paper_averaged.csv")
+    _, p = read_csv(out / "paper_printed.csv")
+    np.testing.assert_array_equal(a[0], p[0])
+    assert np.max(np.abs(a[-1, 1:4] - p[-1, 1:4])) > 1e-3
+
+
+def test_printed_summary(run):
+    _, _, stdout = run
+    for label in (
+        "closest return after first turn (l)",
+        "first turn: farthest point (l) at tau",
+        "top height X1 (l) at tau",
+        "final u",
+        "final Omega3",
+        "end of flight tau",
+        "solver status",
+    ):
+        assert label in stdout, label
+    assert table_row(stdout, "solver status") == ["COMPLETED", "COMPLETED"]
+    assert table_row(stdout, "end of flight tau") == ["300.0", "300.0"]
+    header = [ln for ln in stdout.splitlines() if ln.strip().split() == list(MODELS)]
+    assert len(header) == 1
+    assert "reached t1" in stdout
+    assert "progress" not in stdout.lower()
+
+
+def test_json_summary(run):
+    _, out, stdout = run
+    summary = json.loads((out / "paper_summary.json").read_text())
+    assert set(summary) == set(MODELS)
+    for model in MODELS:
+        s = summary[model]
+        assert set(s) == SUMMARY_KEYS, model
+        assert s["status"] == 0 and s["t_end"] == T1
+        assert len(s["closest_point"]) == 3
+        assert s["wall_s"] > 0
+        assert all(np.isfinite(v) for k, v in s.items() if k != "closest_point")
+    # the printed table shows the JSON numbers
+    assert table_row(stdout, "final u") == [f"{summary[m]['u_final']:.4f}" for m in MODELS]
+    assert table_row(stdout, "final Omega3") == [f"{summary[m]['Omega3_final']:.4f}" for m in MODELS]
+    assert table_row(stdout, "closest return after first turn (l)") == [
+        f"{summary[m]['closest_distance']:.2f}" for m in MODELS
+    ]
+
+
+@pytest.mark.parametrize("model", MODELS)
+def test_json_matches_csv_last_row(run, model):
+    _, out, _ = run
+    header, data = read_csv(out / f"paper_{model}.csv")
+    s = json.loads((out / "paper_summary.json").read_text())[model]
+    last = dict(zip(header, data[-1], strict=True))
+    assert last["u"] == pytest.approx(s["u_final"], rel=1e-9)
+    assert last["Omega3"] == pytest.approx(s["Omega3_final"], rel=1e-9)
+    assert data[:, header.index("X1")].max() == pytest.approx(s["max_height"], rel=1e-9)
+
+
+@pytest.mark.parametrize(
+    "argv, message",
+    [
+        (["paper", "--t1", "-5"], "--t1 must be positive"),
+        (["paper", "--t1", "0"], "--t1 must be positive"),
+        (["paper", "--n-save", "2"], "--n-save must be at least 3"),
+        (["paper", "--models", "bogus"], "invalid choice"),
+        ([], "required"),
+    ],
+)
+def test_argument_errors_exit_2(argv, message, capsys, tmp_path):
+    with pytest.raises(SystemExit) as exc:
+        jaxboom.cli.main(argv + (["--out", str(tmp_path / "x")] if argv else []))
+    assert exc.value.code == 2
+    assert message in capsys.readouterr().err
+    assert not (tmp_path / "x").exists()  # rejected before any work
