@@ -13,6 +13,7 @@ m V0^2 (so that chi * m is the moment over A V0^2 / l^2):
     dOmega3/dtau = chi m_zeta / J
     d(X1, Y1, Z1)/dtau = u R(q) (0, cos phi, sin phi)
     dq/dtau      = 1/2 q (x) (0, omega1, omega2, omega3)
+    dgamma/dtau  = Omega3 - omega3            (only when the state carries the blade angle)
 
 omega3 is the rotation rate of the semi-body frame about zeta that keeps the velocity in the
 O eta zeta plane: it is fixed by the xi-component of the momentum equation, not integrated.
@@ -73,4 +74,5 @@ def rigid_body_rhs(params: Params, state: State, loads: Loads) -> State:
     dW3 = params.chi * loads.m_zeta / params.J
     dX = velocity_in_fixed_frame(R, u, c, s)
     dq = quat_rate(state.q, w1, w2, w3)
-    return State(u=du, phi=dphi, omega1=dw1, omega2=dw2, Omega3=dW3, X1=dX[0], Y1=dX[1], Z1=dX[2], q=dq)
+    dgamma = None if state.gamma is None else W3 - w3
+    return State(u=du, phi=dphi, omega1=dw1, omega2=dw2, Omega3=dW3, X1=dX[0], Y1=dX[1], Z1=dX[2], q=dq, gamma=dgamma)

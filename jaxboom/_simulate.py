@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import enum
 import sys
 from collections.abc import Callable
@@ -18,7 +19,7 @@ from ._checks import check_field, is_concrete
 from ._controller import GuardedPIDController, _all_finite
 from ._params import Params
 from ._state import State
-from .models import get_rhs
+from .models import get_rhs, needs_gamma
 
 __all__ = ["Status", "Trajectory", "simulate"]
 
@@ -111,6 +112,8 @@ def _check_inputs(params, state0, t0, t1, ts, rtol, atol):
         raise TypeError(f"state0 must be a jaxboom.State, got {type(state0).__name__}")
     shapes = {f"params.{n}": jnp.shape(getattr(params, n)) for n in Params.fields()}
     shapes |= {f"state0.{n}": jnp.shape(getattr(state0, n)) for n in State.fields() if n != "q"}
+    if state0.gamma is not None:
+        shapes["state0.gamma"] = jnp.shape(state0.gamma)
     shapes["state0.q"] = jnp.shape(state0.q)[:-1]
     batched = {n: s for n, s in shapes.items() if s != ()}
     if batched:
@@ -174,7 +177,9 @@ def simulate(
         t1: final time (> t0).
         ts: non-decreasing save times in [t0, t1], or None.
         model: ``"averaged"`` (corrected closed form), ``"printed"`` (the paper's
-            equations as printed), or a callable ``rhs(t, state, params) -> State``.
+            equations as printed), ``"strip"`` (gamma-averaged strip theory by quadrature),
+            ``"blade"`` (unaveraged, blade angle in the state), or a callable
+            ``rhs(t, state, params) -> State`` such as ``models.Strip(law=models.BoundedLaw())``.
         rtol, atol: step-size controller tolerances.
         solver: a diffrax solver (default ``diffrax.Tsit5()``).
         dt0: initial step (default: chosen by diffrax).
@@ -189,6 +194,8 @@ def simulate(
     if is_concrete(state0.X1) and stop_at_ground and float(state0.X1) <= 0:
         raise ValueError(f"State.X1 must be > 0 when stop_at_ground=True (launch height), got {float(state0.X1)}")
     rhs = get_rhs(model)
+    if needs_gamma(model) and state0.gamma is None:
+        state0 = dataclasses.replace(state0, gamma=0.0)
     params = jax.tree_util.tree_map(jnp.asarray, params)
     state0 = jax.tree_util.tree_map(jnp.asarray, state0)
     dtype = jnp.result_type(state0.u, float)

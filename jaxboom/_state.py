@@ -29,7 +29,10 @@ class State(eqx.Module):
     - ``X1, Y1, Z1``: centre of mass in units of l; X1 is height above the ground (X up),
       O*XY is the throwing plane;
     - ``q``: unit quaternion (w, x, y, z) of the semi-body frame, R(q) = Ry(theta) Rx(sigma)
-      Rz(psi). Use :meth:`from_euler` and :attr:`euler` to work in the paper's angles.
+      Rz(psi). Use :meth:`from_euler` and :attr:`euler` to work in the paper's angles;
+    - ``gamma`` (optional): blade angle between O xi and wing 1 (rad), integrated as
+      dgamma/dtau = Omega3 - omega3 when present. The gamma-averaged models do not need it
+      (``None``: not integrated); the unaveraged ``blade`` model does.
 
     The time is tau = V0 t / l. Leaves may carry leading batch axes (``q`` then has shape
     (..., 4)). The same class holds time derivatives (``dq`` in ``q``).
@@ -44,6 +47,7 @@ class State(eqx.Module):
     Y1: Float[ArrayLike, "*batch"]
     Z1: Float[ArrayLike, "*batch"]
     q: Float[Array, "*batch 4"]
+    gamma: Float[ArrayLike, "*batch"] | None = None
 
     @classmethod
     def from_euler(
@@ -60,6 +64,7 @@ class State(eqx.Module):
         theta=0.0,
         sigma=0.0,
         psi=0.0,
+        gamma=None,
     ) -> State:
         """Build a validated state from the paper's Euler angles (rad).
 
@@ -78,6 +83,7 @@ class State(eqx.Module):
             Y1=Y1,
             Z1=Z1,
             q=quat_from_euler(theta, sigma, psi),
+            gamma=gamma,
         )
         return state.validate()
 
@@ -103,6 +109,8 @@ class State(eqx.Module):
         check_field("State", "u", self.u, lo=0.0)
         for name in _SCALARS[1:]:
             check_field("State", name, getattr(self, name))
+        if self.gamma is not None:
+            check_field("State", "gamma", self.gamma)
         if is_concrete(self.q):
             if np.shape(self.q)[-1:] != (4,):
                 raise ValueError(f"State.q must have a trailing axis of length 4, got shape {np.shape(self.q)}")
@@ -121,6 +129,7 @@ class State(eqx.Module):
 
     @staticmethod
     def fields() -> tuple[str, ...]:
+        """The always-present fields (``gamma`` is optional and not listed)."""
         return _SCALARS + ("q",)
 
     @property

@@ -43,7 +43,8 @@ S = State.paper()
 def _axes(tree, batched: set[str], names: tuple[str, ...]):
     """vmap in_axes for a Params/State: 0 for the fields in ``batched``, None elsewhere."""
     treedef = jax.tree_util.tree_structure(tree)
-    return jax.tree_util.tree_unflatten(treedef, [0 if n in batched else None for n in names])
+    present = [n for n in names if getattr(tree, n) is not None]  # State.gamma=None has no leaf
+    return jax.tree_util.tree_unflatten(treedef, [0 if n in batched else None for n in present])
 
 
 P_AXES = _axes(P, {"cy1", "k"}, Params.fields())

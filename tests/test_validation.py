@@ -329,7 +329,7 @@ def test_simulate_tolerances_positive(params, state0, name, value):
 
 
 def test_simulate_unknown_model(params, state0):
-    msg = "unknown model 'nope'; choose one of ['averaged', 'printed'] or pass a callable rhs"
+    msg = "unknown model 'nope'; choose one of ['averaged', 'blade', 'printed', 'strip'] or pass a callable rhs"
     with pytest.raises(ValueError, match=exact(msg)):
         jaxboom.simulate(params, state0, 1.0, model="nope")
 

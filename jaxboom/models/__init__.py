@@ -1,19 +1,51 @@
-"""Aerodynamic models. Each provides a pure right-hand side ``rhs(t, state, params) -> State``.
+"""Aerodynamic models. Each is a pure right-hand side ``rhs(t, state, params) -> State``.
 
-- ``averaged``: the corrected closed form (derived in ``tools/derive_averaged.py``); also
-  exposes ``loads(params, u, phi, omega1, omega2, Omega3)``.
+- ``averaged``: the corrected closed form (derived in ``tools/derive_averaged.py``), second
+  order in beta, phi, omega1, omega2; ``averaged.loads(params, u, phi, omega1, omega2, Omega3)``;
+  :class:`Averaged` for N wings.
 - ``printed``: the paper's final equations as printed (for reproduction and comparison).
+- ``strip``: the gamma-averaged strip theory by quadrature, exact alpha and |V_ef|, any
+  coefficient law, N wings (:class:`Strip`).
+- ``blade``: no averaging; the blade angle gamma is in the state (:class:`Blade`).
+- ``laws``: coefficient laws :class:`PaperLaw`, :class:`BoundedLaw`, :class:`TabulatedPolar`.
+
+``jaxboom.simulate(model=...)`` takes a name below or any such callable, e.g.
+``Strip(law=BoundedLaw(), n_wings=3)``.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
 
-from . import averaged, printed
+from . import averaged, blade, laws, printed, strip
+from .averaged import Averaged
+from .blade import Blade
+from .laws import BoundedLaw, CoefficientLaw, PaperLaw, TabulatedPolar
+from .strip import Strip
 
-__all__ = ["averaged", "printed", "MODELS", "get_rhs"]
+__all__ = [
+    "averaged",
+    "printed",
+    "strip",
+    "blade",
+    "laws",
+    "Averaged",
+    "Strip",
+    "Blade",
+    "CoefficientLaw",
+    "PaperLaw",
+    "BoundedLaw",
+    "TabulatedPolar",
+    "MODELS",
+    "get_rhs",
+]
 
-MODELS: dict[str, Callable] = {"averaged": averaged.rhs, "printed": printed.rhs}
+MODELS: dict[str, Callable] = {
+    "averaged": averaged.rhs,
+    "printed": printed.rhs,
+    "strip": strip.rhs,
+    "blade": blade.rhs,
+}
 
 
 def get_rhs(model: str | Callable) -> Callable:
@@ -24,3 +56,10 @@ def get_rhs(model: str | Callable) -> Callable:
         return MODELS[model]
     except KeyError:
         raise ValueError(f"unknown model {model!r}; choose one of {sorted(MODELS)} or pass a callable rhs") from None
+
+
+def needs_gamma(model: str | Callable) -> bool:
+    """Whether the model integrates the blade angle (``State.gamma``)."""
+    if model == "blade" or model is blade.rhs:
+        return True
+    return bool(getattr(model, "needs_gamma", False))

@@ -30,13 +30,14 @@ printed dOmega3/dtau lacks. Pure polynomial: no trigonometry, no division.
 
 from __future__ import annotations
 
+import equinox as eqx
 from jaxtyping import ArrayLike
 
 from .._params import Params
 from .._rigid_body import Loads, rigid_body_rhs
 from .._state import State
 
-__all__ = ["loads", "rhs", "span_integrals"]
+__all__ = ["Averaged", "loads", "rhs", "span_integrals"]
 
 
 def span_integrals(eps, e):
@@ -87,7 +88,29 @@ def loads(
 
 
 def rhs(t, state: State, params: Params) -> State:
-    """Pure right-hand side d state / d tau of the averaged model."""
+    """Pure right-hand side d state / d tau of the averaged model (4 wings)."""
     del t
     L = loads(params, state.u, state.phi, state.omega1, state.omega2, state.Omega3)
     return rigid_body_rhs(params, state, L)
+
+
+class Averaged(eqx.Module):
+    """The averaged model for N identical, equally spaced wings (N >= 3).
+
+    The gamma-average of N wings is exactly N times the average of one wing, so the closed
+    form scales by N / 4; this is exact within the gamma-averaged strip theory for every N.
+    """
+
+    n_wings: int = eqx.field(static=True, default=4)
+
+    def __check_init__(self):
+        if not (isinstance(self.n_wings, int) and self.n_wings >= 3):
+            raise ValueError(f"n_wings must be an integer >= 3, got {self.n_wings!r}")
+
+    def loads(self, params: Params, u, phi, omega1, omega2, Omega3) -> Loads:
+        L = loads(params, u, phi, omega1, omega2, Omega3)
+        return Loads(*(self.n_wings / 4 * f for f in L))
+
+    def __call__(self, t, state: State, params: Params) -> State:
+        L = self.loads(params, state.u, state.phi, state.omega1, state.omega2, state.Omega3)
+        return rigid_body_rhs(params, state, L)

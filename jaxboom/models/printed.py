@@ -84,4 +84,5 @@ def rhs(t, state: State, params: Params) -> State:
     w3 = omega3(p, u, phi, w2, f_xi, p1)
     dX = u * (R[:, 2] * phi + R[:, 1] * c2)
     dq = quat_rate(state.q, w1, w2, w3)
-    return State(u=du, phi=dphi, omega1=dw1, omega2=dw2, Omega3=dW3, X1=dX[0], Y1=dX[1], Z1=dX[2], q=dq)
+    dgamma = None if state.gamma is None else W3 - w3
+    return State(u=du, phi=dphi, omega1=dw1, omega2=dw2, Omega3=dW3, X1=dX[0], Y1=dX[1], Z1=dX[2], q=dq, gamma=dgamma)

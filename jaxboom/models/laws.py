@@ -1,0 +1,132 @@
+"""Aerodynamic coefficient laws cx(alpha), cy(alpha) for the strip and blade models.
+
+A law is an equinox Module called as ``law(alpha, params) -> (cx, cy)``; alpha in radians.
+Laws read their coefficients from :class:`jaxboom.Params` (``cx0, cx1, cy1``) or, for
+tabulated polars, from their own arrays, so ``jax.grad`` reaches whichever coefficients the
+law uses.
+
+- :class:`PaperLaw` (default): cx = cx0 + cx1 alpha^2, cy = cy1 alpha (Kuleshov 2010). Valid
+  for small alpha only; with reverse flow alpha jumps by 2 pi across the retreating blade and
+  the law is meaningless there.
+- :class:`BoundedLaw`: cx = cx0 + cx1 sin^2 alpha, cy = cy1 sin alpha cos alpha. Equal to the
+  paper's law up to O(alpha^4) in cx and O(alpha^3) in cy, bounded and pi-periodic in alpha, so it
+  is continuous across the reverse-flow branch cut (a flat plate: no lift at 0 and 90 deg,
+  maximum drag at 90 deg).
+- :class:`TabulatedPolar`: measured (alpha, cx, cy) tables, interpolated by C^1 cubic Hermite
+  splines (Catmull-Rom slopes); periodic over [-pi, pi) or clamped outside the table.
+"""
+
+from __future__ import annotations
+
+import math
+
+import equinox as eqx
+import jax.numpy as jnp
+import numpy as np
+from jaxtyping import Array, ArrayLike, Float
+
+from .._checks import is_concrete
+
+__all__ = ["CoefficientLaw", "PaperLaw", "BoundedLaw", "TabulatedPolar"]
+
+
+class CoefficientLaw(eqx.Module):
+    """Base class: ``__call__(alpha, params) -> (cx, cy)``."""
+
+    def __call__(self, alpha, params):  # pragma: no cover - abstract
+        raise NotImplementedError
+
+
+class PaperLaw(CoefficientLaw):
+    """cx = cx0 + cx1 alpha^2, cy = cy1 alpha."""
+
+    def __call__(self, alpha, params):
+        return params.cx0 + params.cx1 * alpha * alpha, params.cy1 * alpha
+
+
+class BoundedLaw(CoefficientLaw):
+    """cx = cx0 + cx1 sin^2 alpha, cy = cy1 sin alpha cos alpha (valid at all angles)."""
+
+    def __call__(self, alpha, params):
+        s, c = jnp.sin(alpha), jnp.cos(alpha)
+        return params.cx0 + params.cx1 * s * s, params.cy1 * s * c
+
+
+def _hermite(x, xs, ys, slopes):
+    i = jnp.clip(jnp.searchsorted(xs, x, side="right") - 1, 0, xs.shape[0] - 2)
+    h = xs[i + 1] - xs[i]
+    t = (x - xs[i]) / h
+    t2, t3 = t * t, t * t * t
+    return (
+        (2 * t3 - 3 * t2 + 1) * ys[i]
+        + (t3 - 2 * t2 + t) * h * slopes[i]
+        + (-2 * t3 + 3 * t2) * ys[i + 1]
+        + (t3 - t2) * h * slopes[i + 1]
+    )
+
+
+def _catmull_rom_slopes(xs, ys, periodic):
+    if periodic:
+        period = 2 * math.pi
+        xp = jnp.concatenate([xs[-2:-1] - period, xs, xs[1:2] + period])
+        yp = jnp.concatenate([ys[-2:-1], ys, ys[1:2]])
+        return (yp[2:] - yp[:-2]) / (xp[2:] - xp[:-2])
+    inner = (ys[2:] - ys[:-2]) / (xs[2:] - xs[:-2])
+    first = (ys[1] - ys[0]) / (xs[1] - xs[0])
+    last = (ys[-1] - ys[-2]) / (xs[-1] - xs[-2])
+    return jnp.concatenate([first[None], inner, last[None]])
+
+
+class TabulatedPolar(CoefficientLaw):
+    """Interpolated polar. ``alpha`` strictly increasing (rad), at least 4 points.
+
+    ``periodic=True`` requires alpha[0] = -pi and alpha[-1] = pi with equal end values; angles
+    are wrapped into [-pi, pi). Otherwise angles outside the table are clamped to its ends.
+    ``cx`` and ``cy`` are array leaves: differentiate with respect to them for fitting.
+    """
+
+    alpha: Float[Array, " n"]
+    cx: Float[Array, " n"]
+    cy: Float[Array, " n"]
+    periodic: bool = eqx.field(static=True, default=False)
+
+    def __init__(self, alpha: ArrayLike, cx: ArrayLike, cy: ArrayLike, periodic: bool = False):
+        self.alpha, self.cx, self.cy = jnp.asarray(alpha), jnp.asarray(cx), jnp.asarray(cy)
+        self.periodic = periodic
+        if not all(is_concrete(v) for v in (alpha, cx, cy)):
+            return  # traced tables (inside jit/grad) are not validated
+        a, x, y = (np.asarray(v, dtype=float) for v in (alpha, cx, cy))
+        if a.ndim != 1 or a.shape != x.shape or a.shape != y.shape or a.size < 4:
+            raise ValueError(
+                f"TabulatedPolar needs 1-D alpha, cx, cy of equal length >= 4, got {a.shape}, {x.shape}, {y.shape}"
+            )
+        if not (np.all(np.isfinite(a)) and np.all(np.isfinite(x)) and np.all(np.isfinite(y))):
+            raise ValueError("TabulatedPolar tables must be finite")
+        if np.any(np.diff(a) <= 0):
+            raise ValueError("TabulatedPolar.alpha must be strictly increasing")
+        if periodic:
+            if abs(a[0] + math.pi) > 1e-12 or abs(a[-1] - math.pi) > 1e-12:
+                raise ValueError("periodic TabulatedPolar needs alpha from -pi to pi")
+            if abs(x[0] - x[-1]) > 1e-12 or abs(y[0] - y[-1]) > 1e-12:
+                raise ValueError("periodic TabulatedPolar needs equal values at -pi and pi")
+
+    @classmethod
+    def from_law(cls, law: CoefficientLaw, params, n: int = 73) -> TabulatedPolar:
+        """Tabulate another law over [-pi, pi] (periodic), e.g. to start a fit from it."""
+        a = jnp.linspace(-math.pi, math.pi, n)
+        cx, cy = law(a, params)
+        cx = cx.at[-1].set(cx[0])
+        cy = cy.at[-1].set(cy[0])
+        return cls(np.asarray(a), np.asarray(cx), np.asarray(cy), periodic=True)
+
+    def __call__(self, alpha, params):
+        del params
+        if self.periodic:
+            alpha = jnp.mod(alpha + math.pi, 2 * math.pi) - math.pi
+        else:
+            alpha = jnp.clip(alpha, self.alpha[0], self.alpha[-1])
+        out = []
+        for ys in (self.cx, self.cy):
+            slopes = _catmull_rom_slopes(self.alpha, ys, self.periodic)
+            out.append(_hermite(alpha, self.alpha, ys, slopes))
+        return out[0], out[1]
