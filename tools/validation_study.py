@@ -60,7 +60,8 @@ def main():
             traj=tr, first_s=first, steady_s=steady, steps=int(tr.n_steps), status=jb.Status(int(tr.status)).name
         )
         print(
-            f"{name:18s} {runs[name]['status']:10s} steps {runs[name]['steps']:7d}  first {first:6.2f} s  steady {steady:7.3f} s",
+            f"{name:18s} {runs[name]['status']:10s} steps {runs[name]['steps']:7d}"
+            f"  first {first:6.2f} s  steady {steady:7.3f} s",
             flush=True,
         )
     ref = runs["blade (reference)"]["traj"]
@@ -126,13 +127,15 @@ def main():
     out = dict(table=table, averaging=spin_rows, reverse_flow=rev, t1=args.t1)
     (ROOT / "docs" / "validation.json").write_text(json.dumps(out, indent=1))
     print(
-        "\n| model | max dist from ref (l) | at tau=1000 | at 2400 | at 5000 | at end | steps | first call (s) | steady (s) | status |"
+        "\n| model | max dist from ref (l) | at tau=1000 | at 2400 | at 5000 | at end | steps"
+        " | first call (s) | steady (s) | status |"
     )
     print("|---|---:|---:|---:|---:|---:|---:|---:|---:|---|")
     for r in table:
         print(
             f"| {r['model']} | {r['max_d']:.3g} | {r['d_at_1000']:.3g} | {r['d_at_2400']:.3g} | {r['d_at_5000']:.3g} | "
-            f"{r[f'd_at_{int(args.t1)}']:.3g} | {r['steps']} | {r['first_s']:.2f} | {r['steady_s']:.3f} | {r['status']} |"
+            f"{r[f'd_at_{int(args.t1)}']:.3g} | {r['steps']} | {r['first_s']:.2f} | {r['steady_s']:.3f}"
+            f" | {r['status']} |"
         )
 
 
