@@ -11,11 +11,16 @@ Public API:
 - :mod:`jaxboom.models`: ``averaged`` (corrected closed form, ``loads``) and ``printed``;
 - :class:`Loads`, :func:`rigid_body_rhs`: the rigid-body core shared by the models;
 - :func:`flight_summary`: closest return, top height, final speeds;
+- :func:`fit`, :func:`fit_batch` -> :class:`FitResult`: coefficients from observed positions
+  (optax L-BFGS, Adam, or Levenberg-Marquardt), with Gauss-Newton standard errors;
+  :func:`synthetic_observations`, :func:`load_observations`;
 - attitude helpers :func:`quat_from_euler`, :func:`euler_from_quat`, :func:`rotation_matrix`.
 """
 
 from . import models
 from ._attitude import euler_from_quat, quat_from_euler, rotation_matrix
+from ._fit import FitResult, fit, fit_batch, load_observations, synthetic_observations
+from ._metrics import FlightSummary, flight_summary
 from ._params import Params
 from ._rigid_body import Loads, rigid_body_rhs
 from ._simulate import Status, Trajectory, simulate
@@ -30,6 +35,13 @@ __all__ = [
     "Status",
     "Loads",
     "simulate",
+    "fit",
+    "fit_batch",
+    "FitResult",
+    "synthetic_observations",
+    "load_observations",
+    "flight_summary",
+    "FlightSummary",
     "rigid_body_rhs",
     "models",
     "quat_from_euler",

@@ -75,6 +75,87 @@ def _paper(args: argparse.Namespace) -> int:
     return 0 if all(int(s.status) in (0, 1) for s, _ in summaries.values()) else 1
 
 
+def _fit(args: argparse.Namespace) -> int:
+    import jax
+
+    jax.config.update("jax_enable_x64", True)
+    import numpy as np
+
+    from . import Params, State, simulate
+    from ._fit import fit, load_observations
+
+    ts, pos = load_observations(args.data)
+    fields = tuple(f.strip() for f in args.fit.split(",") if f.strip())
+    params0 = Params.paper()
+    if args.start:
+        changes = {}
+        for item in args.start.split(","):
+            name, _, val = item.partition("=")
+            changes[name.strip()] = float(val)
+        params0 = params0.replace(**changes)
+    state0 = State.paper()
+    print(
+        f"fitting {', '.join(fields)} to {len(ts)} observations from {args.data} (model={args.model!r}, "
+        f"optimizer={args.optimizer!r}) ...",
+        flush=True,
+    )
+    res = fit(
+        params0,
+        state0,
+        ts,
+        pos,
+        fit=fields,
+        model=args.model,
+        optimizer=args.optimizer,
+        sigma=args.sigma,
+        max_iter=args.max_iter,
+    )
+    print(res.message)
+    print(res.table())
+    print(
+        f"noise level {'(given)' if args.sigma else '(estimated)'}: {float(res.sigma_noise):.4g}; "
+        f"final loss {float(res.loss):.6g}"
+    )
+    if len(fields) > 1:
+        print("correlation:")
+        for f, row in zip(fields, res.correlation, strict=True):
+            print(f"  {f:>6} " + " ".join(f"{v:+.4f}" for v in row))
+    out = pathlib.Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    tr0 = simulate(params0, state0, float(ts.max()), ts=np.linspace(0, ts.max(), 1001), model=args.model)
+    tr1 = simulate(res.params, state0, float(ts.max()), ts=np.linspace(0, ts.max(), 1001), model=args.model)
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig = plt.figure(figsize=(14, 4.8), layout="constrained")
+    ax = fig.add_subplot(1, 3, 1, projection="3d")
+    ax.scatter(pos[:, 1], pos[:, 2], pos[:, 0], s=3, color="k", alpha=0.5, label="observed")
+    for tr, lab, col in ((tr0, "start", "tab:grey"), (tr1, "fitted", "tab:red")):
+        p = np.asarray(tr.position)
+        ax.plot(p[:, 1], p[:, 2], p[:, 0], color=col, lw=1.5, label=lab, zorder=5)
+    ax.set_xlabel("Y1")
+    ax.set_ylabel("Z1")
+    ax.set_zlabel("X1")
+    ax.set_title("observed and fitted paths (X1 up)")
+    ax.legend()
+    ax2 = fig.add_subplot(1, 3, 2)
+    fitted_at_obs = np.asarray(simulate(res.params, state0, float(ts.max()), ts=ts, model=args.model).position)
+    ax2.plot(ts, np.linalg.norm(fitted_at_obs - pos, axis=-1), ".", ms=3)
+    ax2.set_xlabel("tau")
+    ax2.set_ylabel("|fitted - observed| (l)")
+    ax2.set_title("residuals")
+    ax3 = fig.add_subplot(1, 3, 3)
+    ax3.semilogy(np.arange(1, len(res.loss_history) + 1), res.loss_history, "o-", ms=3)
+    ax3.set_xlabel("iteration")
+    ax3.set_ylabel("objective 1/2 mean(r^2)")
+    ax3.set_title("loss history")
+    fig.savefig(out / "fit.png", dpi=110)
+    print(f"wrote {out / 'fit.png'}")
+    return 0 if bool(res.converged) else 1
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="jaxboom", description="Boomerang flight simulator (Kuleshov 2010 model).")
     sub = parser.add_subparsers(dest="command", required=True)
@@ -87,6 +168,16 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--models", nargs="+", default=["averaged", "printed"], choices=["averaged", "printed"])
     p.add_argument("--quiet", action="store_true", help="no progress bars")
     p.set_defaults(func=_paper)
+    f = sub.add_parser("fit", help="fit Params fields to observed positions (CSV: t, X1, Y1, Z1) of the paper's launch")
+    f.add_argument("data", help="CSV with columns t, X1, Y1, Z1 (dimensionless)")
+    f.add_argument("--fit", default="cx0,cx1,cy1", help="comma-separated fields to fit (default cx0,cx1,cy1)")
+    f.add_argument("--start", default="", help="starting values, e.g. cx0=0.013,cx1=2.8 (default: the paper's)")
+    f.add_argument("--model", default="averaged", choices=["averaged", "printed", "strip", "blade"])
+    f.add_argument("--optimizer", default="lbfgs", choices=["lbfgs", "adam", "lm"])
+    f.add_argument("--sigma", type=float, default=None, help="position noise (default: estimated)")
+    f.add_argument("--max-iter", type=int, default=100)
+    f.add_argument("--out", default="out", help="folder for fit.png (default out)")
+    f.set_defaults(func=_fit)
     args = parser.parse_args(argv)
     if args.command == "paper":
         if not args.t1 > 0:

@@ -1,0 +1,188 @@
+"""Fitting cx0, cx1, cy1 through the simulation: recovery, optimiser agreement, gradients,
+calibration of the standard errors, several flights, data input and the bad-input paths."""
+
+import csv
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+import jaxboom as jb
+from jaxboom import _fit as F
+
+P = jb.Params.paper()
+S = jb.State.paper()
+TS = np.linspace(0.0, 3000.0, 201)[1:]  # 200 observation times
+TRUTH = {"cx0": 0.01, "cx1": 4.0, "cy1": 5.0}
+START = P.replace(cx0=0.013, cx1=2.8, cy1=6.5)  # 30% off
+
+
+@pytest.fixture(scope="module")
+def observed():
+    return jb.synthetic_observations(P, S, TS, noise=0.1, seed=7)
+
+
+@pytest.fixture(scope="module")
+def fit_lbfgs(observed):
+    return jb.fit(START, S, TS, observed)
+
+
+def test_recovery_lbfgs(fit_lbfgs):
+    r = fit_lbfgs
+    assert bool(r.converged), r.message
+    assert r.message.startswith("converged")
+    for f, true in TRUTH.items():
+        z = (float(getattr(r.params, f)) - true) / float(r.stderr[f])
+        assert abs(z) < 3, (f, z)
+        assert float(r.stderr[f]) < 0.01 * true  # and the estimate is informative
+    assert 0.09 < float(r.sigma_noise) < 0.11  # estimated noise level
+    assert r.loss_history[0] > 100 * r.loss_history[-1]
+    assert r.covariance.shape == r.correlation.shape == (3, 3)
+    np.testing.assert_allclose(np.diag(r.correlation), 1.0, atol=1e-12)
+
+
+def test_lm_reaches_the_same_optimum(observed, fit_lbfgs):
+    r = jb.fit(START, S, TS, observed, optimizer="lm")
+    assert bool(r.converged), r.message
+    for f in TRUTH:
+        a, b = float(getattr(r.params, f)), float(getattr(fit_lbfgs.params, f))
+        assert abs(a - b) < 1e-3 * float(fit_lbfgs.stderr[f]), (f, a, b)
+    np.testing.assert_allclose(r.covariance, fit_lbfgs.covariance, rtol=1e-4)
+
+
+def test_objective_gradient_matches_finite_differences(observed):
+    """The custom (forward-mode) gradient of the objective equals central differences."""
+    fields, s0, ts, pos, w, t1, _ = F._prepare(
+        START, S, TS[:60], observed[:60], ("cx0", "cx1", "cy1"), None, "averaged"
+    )
+    problem, theta0 = F._build_problem(START, fields, "averaged", 1e-11, 1e-13, 200_000)
+    data = (START, s0, jnp.asarray(ts), jnp.asarray(pos), jnp.asarray(w), theta0, jnp.asarray(t1))
+    f = jax.jit(F._objective(problem))
+    z0 = F._to_z(theta0, problem.kinds, theta0)
+    g = jax.jit(jax.grad(f))(z0, data)
+    h = 1e-6
+    fd = [(f(z0.at[i].add(h), data) - f(z0.at[i].add(-h), data)) / (2 * h) for i in range(3)]
+    np.testing.assert_allclose(np.asarray(g), np.asarray(fd), rtol=1e-6)
+
+
+def test_parameterisation_round_trip():
+    kinds = ("log", "logit", "affine")
+    theta0 = (0.01, 0.2, 0.034)
+    th = jnp.array([0.02, 0.7, -0.01])
+    back = F._from_z(F._to_z(th, kinds, theta0), kinds, theta0)
+    np.testing.assert_allclose(np.asarray(back), np.asarray(th), rtol=1e-14)
+    assert F._kinds(P.replace(beta=0.03), ("cx0", "eps", "beta", "k")) == ("log", "logit", "affine", "log")
+    assert F._kinds(P.replace(k=0.0), ("k",)) == ("affine",)  # log needs a positive start
+
+
+def test_adam_decreases_the_loss(observed):
+    r = jb.fit(P.replace(cx0=0.011, cx1=3.6, cy1=5.3), S, TS[:100], observed[:100], optimizer="adam", max_iter=25)
+    assert r.loss_history[-1] < 0.2 * r.loss_history[0]
+    assert len(r.loss_history) == int(r.n_steps) == 25
+
+
+@pytest.mark.slow
+def test_two_flights_share_the_coefficients():
+    s2 = jb.State.paper().replace(Omega3=1.7)
+    both = jax.tree_util.tree_map(lambda a, b: jnp.stack([jnp.asarray(a), jnp.asarray(b)]), S, s2)
+    ts = np.stack([TS[:40], TS[:40]])
+    obs = np.stack([jb.synthetic_observations(P, s, TS[:40], noise=0.05, seed=i) for i, s in enumerate((S, s2))])
+    r = jb.fit(START, both, ts, obs, optimizer="lm")
+    assert bool(r.converged), r.message
+    for f, true in TRUTH.items():
+        assert abs(float(getattr(r.params, f)) - true) < 3 * float(r.stderr[f])
+
+
+@pytest.mark.parametrize(
+    ("t_max", "warning"),
+    [(100.0, "WARNING: poorly determined (cx1 +- "), (1000.0, "WARNING: ill-conditioned")],
+)
+def test_identifiability_warnings(t_max, warning):
+    """tau <= 100: cx1 is barely constrained (stderr ~ 50%); tau <= 1000: |corr(cx0, cx1)| > 0.99."""
+    ts = np.linspace(0.0, t_max, 201)[1:]
+    obs = jb.synthetic_observations(P, S, ts, noise=0.1, seed=3)
+    r = jb.fit(P, S, ts, obs, optimizer="lm", max_iter=20)
+    assert warning in r.message, r.message
+
+
+@pytest.mark.slow
+def test_calibration_of_standard_errors():
+    """Over 64 noisy datasets the z-scores (estimate - truth) / stderr have a spread near 1."""
+    ts = TS[:100]  # tau <= 1500 keeps the batched fit short
+    clean = jb.synthetic_observations(P, S, ts)
+    rng = np.random.default_rng(11)
+    sets = clean[None] + 0.1 * rng.standard_normal((64,) + clean.shape)
+    r = jb.fit_batch(P, S, ts, sets, sigma=0.1, optimizer="lm", max_iter=20)
+    assert np.all(r.converged)
+    for f, true in TRUTH.items():
+        z = (np.asarray(getattr(r.params, f)) - true) / r.stderr[f]
+        assert 0.7 < np.std(z) < 1.3, (f, np.std(z))
+        assert abs(np.mean(z)) < 3 / np.sqrt(64) + 0.1, (f, np.mean(z))
+
+
+# --- data in ---------------------------------------------------------------------------
+
+
+def test_load_observations_round_trip(tmp_path, observed):
+    path = tmp_path / "obs.csv"
+    with path.open("w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["t", "X1", "Y1", "Z1", "extra"])
+        w.writerows([[t, *p, 0] for t, p in zip(TS, observed, strict=True)])
+    ts, pos = jb.load_observations(path)
+    np.testing.assert_allclose(ts, TS)
+    np.testing.assert_allclose(pos, observed)
+    bad = tmp_path / "bad.csv"
+    bad.write_text("t,X1,Y1\n0,1,2\n")
+    with pytest.raises(ValueError, match="needs columns"):
+        jb.load_observations(bad)
+
+
+def test_synthetic_observations_are_tighter_than_the_fit():
+    clean = jb.synthetic_observations(P, S, TS[:50])
+    loose = np.asarray(jb.simulate(P, S, float(TS[49]), ts=TS[:50]).position)
+    ref = np.asarray(jb.simulate(P, S, float(TS[49]), ts=TS[:50], rtol=1e-13, atol=1e-14).position)
+    assert np.max(np.abs(clean - ref)) < 0.05 * np.max(np.abs(loose - ref))
+    with pytest.raises(ValueError, match="noise must be finite"):
+        jb.synthetic_observations(P, S, TS[:5], noise=-1.0)
+
+
+# --- bad input -------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        (dict(fit=("cx0", "nope")), r"fields must be distinct names"),
+        (dict(fit=("cx0", "cx0")), r"fields must be distinct names"),
+        (dict(fit=()), r"fields must be distinct names"),
+        (dict(optimizer="newton"), r"optimizer must be one of"),
+        (dict(sigma=0.0), r"sigma must be positive"),
+    ],
+)
+def test_bad_arguments(kwargs, match):
+    obs = np.zeros((5, 3))
+    with pytest.raises(ValueError, match=match):
+        jb.fit(P, S, TS[:5], obs, **kwargs)
+
+
+def test_bad_data():
+    with pytest.raises(ValueError, match=r"positions must have shape \(5, 3\)"):
+        jb.fit(P, S, TS[:5], np.zeros((4, 3)))
+    obs = np.zeros((5, 3))
+    obs[2, 1] = np.nan
+    with pytest.raises(ValueError, match=r"must be finite; first bad entry at index \(2, 1\)"):
+        jb.fit(P, S, TS[:5], obs)
+    with pytest.raises(ValueError, match="non-decreasing"):
+        jb.fit(P, S, TS[:5][::-1], np.zeros((5, 3)))
+    with pytest.raises(ValueError, match="needs ts and positions with a leading flights axis"):
+        jb.fit(P, jax.tree_util.tree_map(lambda x: jnp.stack([x, x]), S), TS[:5], np.zeros((5, 3)))
+
+
+def test_observations_after_the_flight_ends():
+    heavy = P.replace(k=0.05)  # lands at tau = 35
+    with pytest.raises(ValueError, match=r"flight 0 hit the ground .* before the last observation"):
+        jb.fit(heavy, S, np.linspace(1.0, 100.0, 10), np.zeros((10, 3)))
+    with pytest.raises(ValueError, match="before the last requested time"):
+        jb.synthetic_observations(heavy, S, np.linspace(1.0, 100.0, 10))
