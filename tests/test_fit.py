@@ -186,3 +186,37 @@ def test_observations_after_the_flight_ends():
         jb.fit(heavy, S, np.linspace(1.0, 100.0, 10), np.zeros((10, 3)))
     with pytest.raises(ValueError, match="before the last requested time"):
         jb.synthetic_observations(heavy, S, np.linspace(1.0, 100.0, 10))
+
+
+def test_cli_fit(tmp_path, capsys):
+    from jaxboom.cli import main
+
+    ts = TS[:40]
+    obs = jb.synthetic_observations(P, S, ts, noise=0.1, seed=5)
+    path = tmp_path / "obs.csv"
+    with path.open("w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["t", "X1", "Y1", "Z1"])
+        w.writerows([[t, *p] for t, p in zip(ts, obs, strict=True)])
+    code = main(
+        [
+            "fit",
+            str(path),
+            "--fit",
+            "cx0,cy1",
+            "--start",
+            "cx0=0.012,cy1=5.5",
+            "--optimizer",
+            "lm",
+            "--out",
+            str(tmp_path),
+        ]
+    )
+    out = capsys.readouterr().out
+    assert code == 0
+    assert "converged after" in out and "stderr" in out and "correlation:" in out
+    assert (tmp_path / "fit.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    cy1 = float(next(line.split()[1] for line in out.splitlines() if line.strip().startswith("cy1 ")))
+    assert abs(cy1 - 5.0) < 0.01
+    with pytest.raises(ValueError, match="fields must be distinct names"):
+        main(["fit", str(path), "--fit", "cx0,bogus", "--out", str(tmp_path)])
