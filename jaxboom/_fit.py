@@ -350,7 +350,9 @@ def _prepare(params0, state0, ts, positions, fit_fields, sigma, model):
         raise ValueError(f"fit: positions must have shape {ts.shape + (3,)} to match ts {ts.shape}, got {pos.shape}")
     if not np.all(np.isfinite(pos)):
         bad = np.argwhere(~np.isfinite(pos))[0]
-        raise ValueError(f"fit: observed positions must be finite; first bad entry at index {tuple(bad)}")
+        raise ValueError(
+            f"fit: observed positions must be finite; first bad entry at index {tuple(int(i) for i in bad)}"
+        )
     if not np.all(np.isfinite(ts)) or np.any(ts < 0) or np.any(np.diff(ts, axis=-1) < 0):
         raise ValueError("fit: ts must be finite, >= 0 and non-decreasing along each flight")
     n_flights = ts.shape[0] if multi else 1
