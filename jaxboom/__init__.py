@@ -22,6 +22,7 @@ from ._attitude import euler_from_quat, quat_from_euler, rotation_matrix
 from ._fit import FitResult, fit, fit_batch, load_observations, synthetic_observations
 from ._metrics import FlightSummary, flight_summary
 from ._params import Params
+from ._physical import PhysicalParams, trajectory_si
 from ._rigid_body import Loads, rigid_body_rhs
 from ._simulate import Status, Trajectory, simulate
 from ._state import State
@@ -30,6 +31,8 @@ __version__ = "0.1.0"
 
 __all__ = [
     "Params",
+    "PhysicalParams",
+    "trajectory_si",
     "State",
     "Trajectory",
     "Status",

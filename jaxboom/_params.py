@@ -73,6 +73,19 @@ class Params(eqx.Module):
         """
         return cls(chi=1.7, J=2.0, k=0.00004, e=0.1, mu=0.1, beta=0.034, eps=0.2, cx0=0.01, cx1=4.0, cy1=5.0)
 
+    @classmethod
+    def from_physical(cls, phys, V0: float) -> Params:
+        """From a :class:`~jaxboom.PhysicalParams` (SI) thrown at speed ``V0`` (m/s)."""
+        from ._physical import params_from_physical
+
+        return params_from_physical(phys, V0)
+
+    def to_physical(self, *, V0: float, l: float, chord: float, rho: float = 1.225):
+        """The SI boomerang (:class:`~jaxboom.PhysicalParams`) for scales V0 (m/s), l (m), chord (m)."""
+        from ._physical import params_to_physical
+
+        return params_to_physical(self, V0=V0, l=l, chord=chord, rho=rho)
+
     def replace(self, **changes) -> Params:
         """A validated copy with ``changes`` applied; unknown names raise ``ValueError``."""
         unknown = set(changes) - set(_RANGES)

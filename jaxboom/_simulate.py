@@ -96,6 +96,17 @@ def _ground(t, y, args, **kwargs):
     return y.X1
 
 
+class _WithWind(eqx.Module):
+    """Right-hand side plus a steady wind drift of the centre of mass."""
+
+    rhs: Callable
+    wind: Array
+
+    def __call__(self, t, y, args):
+        d = self.rhs(t, y, args)
+        return dataclasses.replace(d, X1=d.X1 + self.wind[0], Y1=d.Y1 + self.wind[1], Z1=d.Z1 + self.wind[2])
+
+
 class _Stalled(eqx.Module):
     """Boolean event: u below ``u_min`` or a non-finite state (u_min is data, so jit caches hit)."""
 
@@ -156,6 +167,7 @@ def simulate(
     u_min: float = 1e-2,
     adjoint: diffrax.AbstractAdjoint | None = None,
     progress: bool | diffrax.AbstractProgressMeter = False,
+    wind: ArrayLike | None = None,
 ) -> Trajectory:
     """Fly one boomerang from ``state0`` over tau in [t0, t1] (dimensionless time V0 t / l).
 
@@ -187,6 +199,10 @@ def simulate(
         stop_at_ground: stop at X1 = 0 (``Status.GROUND``).
         u_min: stop with ``Status.STALLED`` when u drops below this.
         adjoint: a diffrax adjoint (default ``diffrax.RecursiveCheckpointAdjoint()``).
+        wind: steady, uniform wind (W_X, W_Y, W_Z) in the fixed frame (X up), in units of V0.
+            The state's u and phi are then the velocity *relative to the air*: the dynamics
+            are unchanged (a uniform steady wind is a Galilean change of frame) and the
+            ground track drifts, d(X1, Y1, Z1)/dtau = u R (0, cos phi, sin phi) + wind.
         progress: ``True`` shows progress (a tqdm bar on a terminal, a line per 10% otherwise);
             or pass any diffrax progress meter. Meant for single, un-vmapped flights.
     """
@@ -194,6 +210,12 @@ def simulate(
     if is_concrete(state0.X1) and stop_at_ground and float(state0.X1) <= 0:
         raise ValueError(f"State.X1 must be > 0 when stop_at_ground=True (launch height), got {float(state0.X1)}")
     rhs = get_rhs(model)
+    if wind is not None:
+        if is_concrete(wind):
+            w = np.asarray(wind, dtype=float)
+            if w.shape != (3,) or not np.all(np.isfinite(w)):
+                raise ValueError(f"simulate: wind must be 3 finite numbers (W_X, W_Y, W_Z), got {wind!r}")
+        rhs = _WithWind(rhs, jnp.asarray(wind))
     if needs_gamma(model) and state0.gamma is None:
         state0 = dataclasses.replace(state0, gamma=0.0)
     params = jax.tree_util.tree_map(jnp.asarray, params)

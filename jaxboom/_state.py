@@ -104,6 +104,17 @@ class State(eqx.Module):
             psi=0.0,
         )
 
+    @classmethod
+    def from_throw(cls, **throw) -> State:
+        """A throw in SI units and degrees: see :func:`jaxboom._physical.state_from_throw`.
+
+        Keywords: ``speed`` (m/s), ``spin`` (rev/s), ``radius`` (m), ``layover``,
+        ``elevation``, ``direction`` (deg), ``release_height`` (m), ``V0``, ``left_handed``.
+        """
+        from ._physical import state_from_throw
+
+        return state_from_throw(**throw)
+
     def validate(self) -> State:
         """Raise ``ValueError`` for concrete non-finite values, u <= 0 or a q of the wrong shape."""
         check_field("State", "u", self.u, lo=0.0)

@@ -1,0 +1,198 @@
+"""Physical units: SI boomerangs and throws <-> the dimensionless model.
+
+Scales: length l (tip radius, m), speed V0 (throw speed, m/s), time l / V0 (s). With m the
+mass (kg), A and C the transverse and axial moments of inertia (kg m^2), rho the air density
+(kg/m^3), chord c (m) and g (m/s^2):
+
+    chi = m l^2 / A,  J = C / A,  k = g l / V0^2,  mu = rho S l / m  with S = c l,
+    e = y / l (y: offset of the line of pressure centres),  eps = span fraction.
+
+Throws: the speed fixes V0 (u = 1), the spin n (rev/s) gives Omega3 = 2 pi n l / V0, the
+release height gives X1 = h / l.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import jax.numpy as jnp
+import numpy as np
+
+from ._checks import check_field
+
+__all__ = ["PhysicalParams", "params_from_physical", "params_to_physical", "state_from_throw", "trajectory_si"]
+
+
+@dataclasses.dataclass(frozen=True)
+class PhysicalParams:
+    """A boomerang in SI units (see the module docstring for the symbols)."""
+
+    mass: float  # kg
+    radius: float  # l, tip radius, m
+    span_fraction: float  # eps: the wing occupies r in [(1 - eps) l, l]
+    chord: float  # m
+    offset: float  # y, m: offset of the line of pressure centres from the radius
+    A: float  # transverse moment of inertia, kg m^2
+    C: float  # axial moment of inertia, kg m^2
+    beta: float  # wing pitch (setting) angle, rad
+    cx0: float
+    cx1: float
+    cy1: float
+    rho: float = 1.225  # kg / m^3 (sea level, 15 C)
+    g: float = 9.81  # m / s^2
+
+    def __post_init__(self):
+        for name in ("mass", "radius", "chord", "A", "C", "rho"):
+            check_field("PhysicalParams", name, getattr(self, name), lo=0.0)
+        check_field("PhysicalParams", "g", self.g, lo=0.0, lo_open=False)
+        check_field("PhysicalParams", "span_fraction", self.span_fraction, lo=0.0, hi=1.0)
+        for name in ("offset", "beta", "cx0", "cx1", "cy1"):
+            check_field("PhysicalParams", name, getattr(self, name))
+
+
+def params_from_physical(phys: PhysicalParams, V0: float):
+    """Dimensionless :class:`~jaxboom.Params` of ``phys`` thrown at speed ``V0`` (m/s)."""
+    from ._params import Params
+
+    check_field("from_physical", "V0", V0, lo=0.0)
+    l = phys.radius
+    return Params(
+        chi=phys.mass * l * l / phys.A,
+        J=phys.C / phys.A,
+        k=phys.g * l / (V0 * V0),
+        e=phys.offset / l,
+        mu=phys.rho * phys.chord * l * l / phys.mass,
+        beta=phys.beta,
+        eps=phys.span_fraction,
+        cx0=phys.cx0,
+        cx1=phys.cx1,
+        cy1=phys.cy1,
+    )
+
+
+def params_to_physical(params, *, V0: float, l: float, chord: float, rho: float = 1.225) -> PhysicalParams:
+    """Invert :func:`params_from_physical` given the scales V0, l and the chord and air density.
+
+    The dimensionless parameters fix only ratios: the mass follows from mu (m = rho c l^2 / mu),
+    then A = m l^2 / chi, C = J A, g = k V0^2 / l, y = e l.
+    """
+    for name, v in (("V0", V0), ("l", l), ("chord", chord), ("rho", rho)):
+        check_field("to_physical", name, v, lo=0.0)
+    p = {f: float(np.asarray(getattr(params, f))) for f in params.fields()}
+    if p["mu"] <= 0:
+        raise ValueError("to_physical: mu must be > 0 to recover the mass (mu = 0 is a vacuum)")
+    mass = rho * chord * l * l / p["mu"]
+    A = mass * l * l / p["chi"]
+    return PhysicalParams(
+        mass=mass,
+        radius=l,
+        span_fraction=p["eps"],
+        chord=chord,
+        offset=p["e"] * l,
+        A=A,
+        C=p["J"] * A,
+        beta=p["beta"],
+        cx0=p["cx0"],
+        cx1=p["cx1"],
+        cy1=p["cy1"],
+        rho=rho,
+        g=p["k"] * V0 * V0 / l,
+    )
+
+
+def state_from_throw(
+    *,
+    speed: float,
+    spin: float,
+    radius: float,
+    layover: float = 20.0,
+    elevation: float = 0.0,
+    direction: float = 0.0,
+    release_height: float = 1.8,
+    V0: float | None = None,
+    left_handed: bool = False,
+):
+    """Dimensionless :class:`~jaxboom.State` of a throw (angles in degrees, SI otherwise).
+
+    - ``speed`` (m/s) and ``spin`` (rev/s) at release; ``radius`` is the tip radius l (m);
+    - ``layover``: angle of the disc from vertical (0 = vertical disc, 90 = flat like a
+      frisbee). For a right-handed throw the top of the disc leans to the right, so the lift
+      (along +zeta) points to the left, towards the centre of the flight circle, and up;
+    - ``elevation``: angle of the release velocity above the horizontal;
+    - ``direction``: azimuth of the throw, rotating the throwing plane about the vertical X
+      axis (0: along +Y; positive turns towards +Z, the thrower's left);
+    - ``release_height`` (m): X1 = h / l;
+    - ``V0``: the speed scale (default: ``speed``, so u = 1).
+
+    Frame: X up, Y forward (direction 0), Z to the left (X x Y = Z). The disc's symmetry
+    axis zeta is horizontal-left tilted up by the layover, rotated by ``direction``; the spin
+    is positive about zeta (the top blade advances), and for ``left_handed`` everything is
+    mirrored (zeta to the right, Omega3 > 0 about it). The paper's launch is layover 30 deg,
+    elevation 0, direction 0 (theta = pi/6).
+    """
+    V0 = speed if V0 is None else V0
+    for name, v in (("speed", speed), ("spin", spin), ("radius", radius), ("V0", V0)):
+        check_field("from_throw", name, v, lo=0.0)
+    check_field("from_throw", "release_height", release_height, lo=0.0)
+    check_field("from_throw", "layover", layover, lo=-90.0, hi=90.0, lo_open=False)
+    check_field("from_throw", "elevation", elevation, lo=-90.0, hi=90.0, lo_open=True, hi_open=True)
+    check_field("from_throw", "direction", direction)
+    lay, el, az = (math.radians(a) for a in (layover, elevation, direction))
+    # The semi-body frame from the two vectors that define it: zeta (disc axis) and the velocity.
+    up, fwd, left = np.eye(3)
+    side = -left if left_handed else left
+    zeta = math.cos(lay) * side + math.sin(lay) * up
+    v = math.cos(el) * fwd + math.sin(el) * up
+    Rdir = np.array([[1, 0, 0], [0, math.cos(az), -math.sin(az)], [0, math.sin(az), math.cos(az)]])
+    zeta, v = Rdir @ zeta, Rdir @ v
+    sphi = float(v @ zeta)
+    eta = v - sphi * zeta
+    eta /= np.linalg.norm(eta)
+    xi = np.cross(eta, zeta)
+    R = np.stack([xi, eta, zeta], axis=1)  # columns: semi-body axes in fixed components
+    q = _quat_from_matrix(R)
+    from ._state import State
+
+    return State(
+        u=speed / V0,
+        phi=math.asin(max(-1.0, min(1.0, sphi))),
+        omega1=0.0,
+        omega2=0.0,
+        Omega3=2 * math.pi * spin * radius / V0,
+        X1=release_height / radius,
+        Y1=0.0,
+        Z1=0.0,
+        q=jnp.asarray(q),
+    ).validate()
+
+
+def _quat_from_matrix(R: np.ndarray) -> np.ndarray:
+    """Unit quaternion (w, x, y, z) of a rotation matrix (Shepperd's method)."""
+    t = np.trace(R)
+    if t > 0:
+        s = 2 * math.sqrt(1 + t)
+        q = [0.25 * s, (R[2, 1] - R[1, 2]) / s, (R[0, 2] - R[2, 0]) / s, (R[1, 0] - R[0, 1]) / s]
+    elif R[0, 0] > R[1, 1] and R[0, 0] > R[2, 2]:
+        s = 2 * math.sqrt(1 + R[0, 0] - R[1, 1] - R[2, 2])
+        q = [(R[2, 1] - R[1, 2]) / s, 0.25 * s, (R[0, 1] + R[1, 0]) / s, (R[0, 2] + R[2, 0]) / s]
+    elif R[1, 1] > R[2, 2]:
+        s = 2 * math.sqrt(1 + R[1, 1] - R[0, 0] - R[2, 2])
+        q = [(R[0, 2] - R[2, 0]) / s, (R[0, 1] + R[1, 0]) / s, 0.25 * s, (R[1, 2] + R[2, 1]) / s]
+    else:
+        s = 2 * math.sqrt(1 + R[2, 2] - R[0, 0] - R[1, 1])
+        q = [(R[1, 0] - R[0, 1]) / s, (R[0, 2] + R[2, 0]) / s, (R[1, 2] + R[2, 1]) / s, 0.25 * s]
+    q = np.asarray(q)
+    return q / np.linalg.norm(q)
+
+
+def trajectory_si(traj, *, l: float, V0: float) -> dict:
+    """A trajectory in metres and seconds: t (s), position (m, X up), speed (m/s), spin (rev/s)."""
+    st = traj.state
+    return {
+        "t": np.asarray(traj.ts) * l / V0,
+        "position": np.asarray(traj.position) * l,
+        "speed": np.asarray(st.u) * V0,
+        "spin": np.asarray(st.Omega3) * V0 / (2 * math.pi * l),
+        "t_end": float(np.asarray(traj.t_end)) * l / V0,
+    }
