@@ -106,17 +106,8 @@ class Params(eqx.Module):
         rng += ("inf" if hi is None else f"{hi:g}") + (")" if hi_open or hi is None else "]")
         return f"{name}: {meaning} (allowed {rng})"
 
-    def as_arrays(self, dtype=None) -> Params:
-        """Copy with every field a JAX array (dtype: default float dtype of JAX)."""
-        return jax_tree_asarray(self, dtype)
-
     @property
     def batch_shape(self) -> tuple[int, ...]:
         """Broadcast shape of the fields (() for a single parameter set)."""
         return jnp.broadcast_shapes(*(jnp.shape(getattr(self, n)) for n in _RANGES))
 
-
-def jax_tree_asarray(tree, dtype=None):
-    import jax
-
-    return jax.tree_util.tree_map(lambda x: jnp.asarray(x, dtype=dtype), tree)
