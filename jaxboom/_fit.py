@@ -461,14 +461,60 @@ def fit(
     Raises ``ValueError`` for unknown fields, mismatched shapes, non-finite observations,
     observation times outside the flight, or a starting point where the flight fails.
     """
+    return _setup_and_run(
+        "fit",
+        params0,
+        state0,
+        ts,
+        positions,
+        None,
+        fit,
+        model,
+        sigma,
+        optimizer,
+        max_iter,
+        gtol,
+        ftol,
+        rtol,
+        atol,
+        max_steps,
+    )
+
+
+def _setup_and_run(
+    name,
+    params0,
+    state0,
+    ts,
+    positions,
+    batch,
+    fit,
+    model,
+    sigma,
+    optimizer,
+    max_iter,
+    gtol,
+    ftol,
+    rtol,
+    atol,
+    max_steps,
+):
+    """Validate, check the starting flight, build the problem and run the compiled core.
+
+    ``batch`` is None for one fit, or the (B,) + positions.shape stack of datasets.
+    """
     if optimizer not in _OPTIMIZERS:
-        raise ValueError(f"fit: optimizer must be one of {_OPTIMIZERS}, got {optimizer!r}")
+        raise ValueError(f"{name}: optimizer must be one of {_OPTIMIZERS}, got {optimizer!r}")
     fields, s0, ts_a, pos, weight, t1, _ = _prepare(params0, state0, ts, positions, fit, sigma, model)
+    if batch is not None and not np.all(np.isfinite(batch)):
+        raise ValueError(f"{name}: observed positions must be finite")
     _check_start(params0, s0, ts_a, t1, model, rtol, atol, max_steps)
     problem, theta0 = _build_problem(params0, fields, model, rtol, atol, max_steps)
     z0 = _to_z(theta0, problem.kinds, theta0)
-    data = (_numeric(params0), s0, jnp.asarray(ts_a), jnp.asarray(pos), jnp.asarray(weight), theta0, jnp.asarray(t1))
-    out = jax.device_get(_core_jit(problem, optimizer, max_iter, gtol, ftol, sigma is not None, z0, data))
+    obs = jnp.asarray(pos) if batch is None else jnp.asarray(batch.reshape((batch.shape[0],) + pos.shape))
+    data = (_numeric(params0), s0, jnp.asarray(ts_a), obs, jnp.asarray(weight), theta0, jnp.asarray(t1))
+    core = _core_jit if batch is None else _core_batch_jit
+    out = jax.device_get(core(problem, optimizer, max_iter, gtol, ftol, sigma is not None, z0, data))
     return _result(params0, fields, out, optimizer)
 
 
@@ -532,21 +578,27 @@ def fit_batch(
     datasets (as in :func:`fit`). The result's arrays have a leading axis B; ``message`` is a
     list. Default optimiser: Levenberg-Marquardt (fewest simulations per fit).
     """
-    if optimizer not in _OPTIMIZERS:
-        raise ValueError(f"fit_batch: optimizer must be one of {_OPTIMIZERS}, got {optimizer!r}")
     pos_b = np.asarray(positions, dtype=float)
     if pos_b.ndim < 3:
         raise ValueError(f"fit_batch: positions must have a leading dataset axis, got shape {pos_b.shape}")
-    fields, s0, ts_a, pos0, weight, t1, _ = _prepare(params0, state0, ts, pos_b[0], fit, sigma, model)
-    if not np.all(np.isfinite(pos_b)):
-        raise ValueError("fit_batch: observed positions must be finite")
-    _check_start(params0, s0, ts_a, t1, model, rtol, atol, max_steps)
-    problem, theta0 = _build_problem(params0, fields, model, rtol, atol, max_steps)
-    z0 = _to_z(theta0, problem.kinds, theta0)
-    pos_all = jnp.asarray(pos_b.reshape((pos_b.shape[0],) + pos0.shape))
-    data = (_numeric(params0), s0, jnp.asarray(ts_a), pos_all, jnp.asarray(weight), theta0, jnp.asarray(t1))
-    out = jax.device_get(_core_batch_jit(problem, optimizer, max_iter, gtol, ftol, sigma is not None, z0, data))
-    return _result(params0, fields, out, optimizer)
+    return _setup_and_run(
+        "fit_batch",
+        params0,
+        state0,
+        ts,
+        pos_b[0],
+        pos_b,
+        fit,
+        model,
+        sigma,
+        optimizer,
+        max_iter,
+        gtol,
+        ftol,
+        rtol,
+        atol,
+        max_steps,
+    )
 
 
 def synthetic_observations(params: Params, state0: State, ts, *, noise: float = 0.0, seed: int = 0, model="averaged"):

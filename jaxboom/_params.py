@@ -110,4 +110,3 @@ class Params(eqx.Module):
     def batch_shape(self) -> tuple[int, ...]:
         """Broadcast shape of the fields (() for a single parameter set)."""
         return jnp.broadcast_shapes(*(jnp.shape(getattr(self, n)) for n in _RANGES))
-
