@@ -8,6 +8,8 @@ Public API:
 
 - :class:`Params`, :class:`State`: pytrees of parameters and state (dimensionless);
 - :func:`simulate` -> :class:`Trajectory` with a per-flight :class:`Status`;
+- :func:`simulate_batch` (chunked, compiled once, sharded over local devices) and
+  :func:`sweep` (declarative Monte-Carlo sweeps to a resumable Parquet/CSV table);
 - :mod:`jaxboom.models`: ``averaged`` (corrected closed form, ``loads``) and ``printed``;
 - :class:`Loads`, :func:`rigid_body_rhs`: the rigid-body core shared by the models;
 - :func:`flight_summary`: closest return, top height, final speeds;
@@ -19,6 +21,7 @@ Public API:
 
 from . import models
 from ._attitude import euler_from_quat, quat_from_euler, rotation_matrix
+from ._batch import simulate_batch
 from ._fit import FitResult, fit, fit_batch, load_observations, synthetic_observations
 from ._metrics import FlightSummary, flight_summary
 from ._params import Params
@@ -26,6 +29,7 @@ from ._physical import PhysicalParams, trajectory_si
 from ._rigid_body import Loads, rigid_body_rhs
 from ._simulate import Status, Trajectory, simulate
 from ._state import State
+from ._sweep import load_spec, sweep
 
 __version__ = "0.1.0"
 
@@ -38,6 +42,9 @@ __all__ = [
     "Status",
     "Loads",
     "simulate",
+    "simulate_batch",
+    "sweep",
+    "load_spec",
     "fit",
     "fit_batch",
     "FitResult",

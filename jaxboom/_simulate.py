@@ -150,6 +150,16 @@ def _check_inputs(params, state0, t0, t1, ts, rtol, atol):
             raise ValueError(f"simulate: ts must lie in [t0, t1] = [{float(t0)}, {float(t1)}], got [{a[0]}, {a[-1]}]")
 
 
+def validate_flight(
+    params, state0, t1, *, ts=None, model="averaged", rtol=1e-8, atol=1e-10, t0=0.0, stop_at_ground=True, **_ignored
+) -> None:
+    """The input checks of :func:`simulate`, without flying (raises ``ValueError``/``TypeError``)."""
+    _check_inputs(params, state0, t0, t1, ts, rtol, atol)
+    if is_concrete(state0.X1) and stop_at_ground and float(state0.X1) <= 0:
+        raise ValueError(f"State.X1 must be > 0 when stop_at_ground=True (launch height), got {float(state0.X1)}")
+    get_rhs(model)
+
+
 def simulate(
     params: Params,
     state0: State,
@@ -206,9 +216,7 @@ def simulate(
         progress: ``True`` shows progress (a tqdm bar on a terminal, a line per 10% otherwise);
             or pass any diffrax progress meter. Meant for single, un-vmapped flights.
     """
-    _check_inputs(params, state0, t0, t1, ts, rtol, atol)
-    if is_concrete(state0.X1) and stop_at_ground and float(state0.X1) <= 0:
-        raise ValueError(f"State.X1 must be > 0 when stop_at_ground=True (launch height), got {float(state0.X1)}")
+    validate_flight(params, state0, t1, ts=ts, model=model, rtol=rtol, atol=atol, t0=t0, stop_at_ground=stop_at_ground)
     rhs = get_rhs(model)
     if wind is not None:
         if is_concrete(wind):

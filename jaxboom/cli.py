@@ -156,6 +156,38 @@ def _fit(args: argparse.Namespace) -> int:
     return 0 if bool(res.converged) else 1
 
 
+def _sweep(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from ._sweep import load_spec, sweep, validate_spec
+
+    spec = validate_spec(load_spec(args.spec))  # errors before any compile
+    client = None
+    if args.scheduler:
+        from distributed import Client
+
+        client = Client(args.scheduler)
+    t0 = time.perf_counter()
+    table = sweep(spec, args.out, client=client, progress=not args.quiet)
+    wall = time.perf_counter() - t0
+    n = len(table["index"])
+    status = np.bincount(np.asarray(table["status"]), minlength=5)
+    print(f"{n} throws in {wall:.1f} s ({n / wall:.0f} throws/s); wrote {args.out}/sweep.parquet and sweep.csv")
+    print(
+        "status: "
+        + ", ".join(
+            f"{name} {int(c)}"
+            for name, c in zip(("COMPLETED", "GROUND", "STALLED", "MAX_STEPS", "FAILED"), status, strict=True)
+        )
+    )
+    ret = np.asarray(table["returned"])
+    print(
+        f"came back within {spec['catch_radius']:g} l: {int(ret.sum())} of {n}; "
+        f"median closest return {float(np.median(table['closest_distance'])):.2f} l"
+    )
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="jaxboom", description="Boomerang flight simulator (Kuleshov 2010 model).")
     sub = parser.add_subparsers(dest="command", required=True)
@@ -178,6 +210,12 @@ def main(argv: list[str] | None = None) -> int:
     f.add_argument("--max-iter", type=int, default=100)
     f.add_argument("--out", default="out", help="folder for fit.png (default out)")
     f.set_defaults(func=_fit)
+    w = sub.add_parser("sweep", help="run a declarative Monte-Carlo sweep (TOML spec), resumable")
+    w.add_argument("spec", help="TOML sweep spec (see examples/sweep_spin_layover.toml)")
+    w.add_argument("--out", default="sweep_out", help="output folder (default sweep_out); rerun to resume")
+    w.add_argument("--scheduler", default=None, help="address of a Dask scheduler, e.g. tcp://10.0.0.5:8786")
+    w.add_argument("--quiet", action="store_true")
+    w.set_defaults(func=_sweep)
     args = parser.parse_args(argv)
     if args.command == "paper":
         if not args.t1 > 0:

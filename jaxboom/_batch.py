@@ -1,0 +1,170 @@
+"""Batched flights: :func:`simulate_batch` (chunked, compiled once, spread over local devices)."""
+
+from __future__ import annotations
+
+import functools
+import math
+import time
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+from jax.sharding import Mesh, NamedSharding, PartitionSpec
+
+from ._params import Params
+from ._simulate import Trajectory, simulate, validate_flight
+from ._state import State
+
+__all__ = ["simulate_batch", "batch_size_of", "broadcast_batch"]
+
+
+def _leading(tree, core_dims):
+    """{leaf path: leading batch shape} of a Params/State with ``core_dims`` trailing dims per field."""
+    out = {}
+    for name, value in tree.items():
+        shape = np.shape(value)
+        core = core_dims.get(name, 0)
+        out[name] = shape[: len(shape) - core] if core else shape
+    return out
+
+
+def _fields(params: Params, state0: State) -> tuple[dict, dict]:
+    p = {f: getattr(params, f) for f in Params.fields()}
+    s = {f: getattr(state0, f) for f in State.fields()}
+    if state0.gamma is not None:
+        s["gamma"] = state0.gamma
+    return p, s
+
+
+def batch_size_of(params: Params, state0: State) -> int:
+    """The common leading batch size of the fields (1 when nothing is batched).
+
+    Every field is either unbatched (a scalar; ``q`` of shape (4,)) or has the same leading
+    axis of length B; anything else raises ``ValueError`` naming the fields.
+    """
+    p, s = _fields(params, state0)
+    shapes = {f"params.{k}": v for k, v in _leading(p, {}).items()}
+    shapes |= {f"state0.{k}": v for k, v in _leading(s, {"q": 1}).items()}
+    bad = {k: v for k, v in shapes.items() if len(v) > 1}
+    if bad:
+        raise ValueError(f"simulate_batch: fields may have at most one leading batch axis, got {bad}")
+    sizes = {v[0] for v in shapes.values() if v}
+    if len(sizes) > 1:
+        batched = {k: v for k, v in shapes.items() if v}
+        raise ValueError(f"simulate_batch: batched fields disagree on the batch size: {batched}")
+    return sizes.pop() if sizes else 1
+
+
+def broadcast_batch(params: Params, state0: State, start: int, stop: int, size: int) -> tuple[Params, State]:
+    """Rows [start, stop) of the (broadcast) batch, padded to ``size`` rows by repeating the last row."""
+    idx = np.minimum(np.arange(start, start + size), stop - 1)
+
+    def take(x, core):
+        a = np.asarray(x)
+        if a.ndim == core:  # unbatched: broadcast
+            return np.broadcast_to(a, (size,) + a.shape)
+        return a[idx]
+
+    p, s = _fields(params, state0)
+    P = Params(**{k: take(v, 0) for k, v in p.items()})
+    S = State(**{k: take(v, 1 if k == "q" else 0) for k, v in s.items()})
+    return P, S
+
+
+@functools.lru_cache(maxsize=32)
+def _compiled(kwargs_key, n_devices):
+    kwargs = dict(kwargs_key)
+    ts = kwargs.pop("ts")
+    ts = None if ts is None else jnp.asarray(np.frombuffer(ts[0], dtype=ts[1]))
+    t1 = kwargs.pop("t1")
+
+    def one(p, s):
+        return simulate(p, s, t1, ts=ts, **kwargs)
+
+    fn = jax.vmap(one)
+    if n_devices > 1:
+        mesh = Mesh(np.asarray(jax.devices()[:n_devices]), ("batch",))
+        sharding = NamedSharding(mesh, PartitionSpec("batch"))
+        return jax.jit(fn, in_shardings=sharding, out_shardings=sharding), sharding
+    return jax.jit(fn), None
+
+
+def _key(t1, ts, kwargs):
+    ts_key = None if ts is None else (np.asarray(ts, dtype=float).tobytes(), "float64")
+    items = [("t1", float(t1)), ("ts", ts_key)] + sorted(kwargs.items())
+    return tuple(items)
+
+
+def simulate_batch(
+    params: Params,
+    state0: State,
+    t1: float,
+    *,
+    ts=None,
+    model="averaged",
+    chunk_size: int = 1024,
+    devices: int | None = None,
+    progress: bool = False,
+    on_chunk=None,
+    **simulate_kwargs,
+) -> Trajectory:
+    """Fly a batch of boomerangs: any field of ``params`` and ``state0`` may carry a leading axis.
+
+    Unbatched fields broadcast. The batch is cut into chunks of ``chunk_size`` (the last one
+    padded), each flown by one compiled ``jax.vmap(simulate)``; the compilation is reused for
+    every chunk and every later call with the same settings. With several local JAX devices
+    (GPUs, or CPU cores exposed with ``XLA_FLAGS=--xla_force_host_platform_device_count=N``
+    set before JAX starts) each chunk is sharded over ``devices`` of them (default: all; the
+    chunk size is rounded up to a multiple). Memory stays bounded by the chunk whatever the
+    batch size, apart from the returned trajectories themselves.
+
+    A failing lane never spoils the others: each has its own :class:`Status`. ``on_chunk``,
+    if given, is called as ``on_chunk(start, stop, traj_chunk)`` after each chunk (host
+    arrays), e.g. to write results incrementally. Keyword arguments go to :func:`simulate`.
+    Returns the batched :class:`Trajectory` (leaves with a leading axis B, as numpy arrays).
+    """
+    if not isinstance(params, Params) or not isinstance(state0, State):
+        raise TypeError("simulate_batch takes a jaxboom.Params and a jaxboom.State")
+    if not (isinstance(chunk_size, int) and chunk_size >= 1):
+        raise ValueError(f"simulate_batch: chunk_size must be a positive integer, got {chunk_size!r}")
+    n = batch_size_of(params, state0)
+    n_dev = len(jax.devices()) if devices is None else int(devices)
+    if not 1 <= n_dev <= len(jax.devices()):
+        raise ValueError(f"simulate_batch: devices must be in [1, {len(jax.devices())}], got {devices}")
+    chunk = min(chunk_size, n)
+    chunk = int(math.ceil(chunk / n_dev) * n_dev)
+    # validate the first row eagerly so bad input fails before any compile
+    p0, s0 = broadcast_batch(params, state0, 0, n, 1)
+    validate_flight(
+        jax.tree_util.tree_map(lambda x: x[0], p0),
+        jax.tree_util.tree_map(lambda x: x[0], s0),
+        t1,
+        ts=ts,
+        model=model,
+        **simulate_kwargs,
+    )
+    fn, sharding = _compiled(_key(t1, ts, dict(model=model, **simulate_kwargs)), n_dev)
+    starts = range(0, n, chunk)
+    bar = None
+    if progress:
+        from tqdm.auto import tqdm
+
+        bar = tqdm(total=n, unit="throw", desc="simulate_batch")
+    pieces = []
+    t0 = time.perf_counter()
+    for start in starts:
+        stop = min(start + chunk, n)
+        P, S = broadcast_batch(params, state0, start, stop, chunk)
+        if sharding is not None:
+            P, S = jax.device_put((P, S), sharding)
+        out = jax.device_get(fn(P, S))
+        out = jax.tree_util.tree_map(lambda x, m=stop - start: np.asarray(x)[:m], out)
+        if on_chunk is not None:
+            on_chunk(start, stop, out)
+        pieces.append(out)
+        if bar is not None:
+            bar.update(stop - start)
+            bar.set_postfix(throws_per_s=f"{stop / (time.perf_counter() - t0):.0f}")
+    if bar is not None:
+        bar.close()
+    return jax.tree_util.tree_map(lambda *xs: np.concatenate(xs, axis=0), *pieces)
