@@ -30,7 +30,8 @@ its own stream ``numpy.random.default_rng([seed, i])``, so the samples are repro
 
 Per throw, computed on the device inside the compiled chunk function: the final state,
 ``landed``/``t_land``/``land_Y1``/``land_Z1`` (ground impact; NaN when ``landed`` is false),
-``max_height``, ``max_range`` (largest horizontal distance from the launch point),
+``max_height``, ``max_range`` (largest horizontal distance from the launch point, over the
+saved samples and the end point),
 ``t_turn``, ``closest_distance``/``t_closest`` (closest approach to the launch point after the
 turn-around, :func:`jaxboom.flight_summary`), ``returned`` (closest_distance <= catch_radius),
 ``status`` and ``t_end``.
@@ -262,7 +263,7 @@ def _chunk_fn(spec_json: str, n_devices: int):
             "land_Y1": jnp.where(landed, f.Y1, nan),
             "land_Z1": jnp.where(landed, f.Z1, nan),
             "max_height": summ.max_height,
-            "max_range": jnp.max(horiz),
+            "max_range": jnp.maximum(jnp.max(horiz), jnp.hypot(f.Y1 - s.Y1, f.Z1 - s.Z1)),
             "t_turn": summ.t_turn,
             "closest_distance": summ.closest_distance,
             "t_closest": summ.t_closest,

@@ -1,0 +1,245 @@
+"""simulate_batch and sweep: broadcasting, chunking, failing lanes, devices, reproducibility,
+resume after a killed run, the Dask path and bad specs."""
+
+import json
+import os
+import pathlib
+import subprocess
+import sys
+import textwrap
+import time
+
+import numpy as np
+import pytest
+
+import jaxboom as jb
+from jaxboom._sweep import sample_inputs, validate_spec
+
+P, S = jb.Params.paper(), jb.State.paper()
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+KW = dict(rtol=1e-7, atol=1e-9)
+
+SPEC = {
+    "n": 4,
+    "seed": 3,
+    "t1": 300.0,
+    "chunk_size": 8,
+    "n_save": 61,
+    "catch_radius": 50.0,
+    "params": {"cy1": {"dist": "normal", "mean": 5.0, "rel_std": 0.05}, "k": {"dist": "grid", "values": [4e-5, 0.05]}},
+    "state": {"Omega3": {"dist": "uniform", "low": 1.4, "high": 1.6}, "theta": {"dist": "grid", "values": [0.4, 0.6]}},
+}
+
+
+def _equal_tables(a, b):
+    assert sorted(a) == sorted(b)
+    for k in a:
+        np.testing.assert_array_equal(np.asarray(a[k]), np.asarray(b[k]), err_msg=k)
+
+
+# --- simulate_batch ---------------------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def batch_inputs():
+    rng = np.random.default_rng(0)
+    n = 10
+    Pb = P.replace(cy1=5.0 * (1 + 0.05 * rng.standard_normal(n)), k=np.where(np.arange(n) == 4, 0.05, 4e-5))
+    Sb = S.replace(Omega3=np.linspace(1.4, 1.6, n))
+    return Pb, Sb
+
+
+def test_simulate_batch_chunks_and_broadcasting(batch_inputs):
+    Pb, Sb = batch_inputs
+    a = jb.simulate_batch(Pb, Sb, 200.0, chunk_size=3, **KW)
+    b = jb.simulate_batch(Pb, Sb, 200.0, chunk_size=64, **KW)
+    assert a.final.X1.shape == (10,) and a.final.q.shape == (10, 4)
+    np.testing.assert_allclose(a.final.position, b.final.position, rtol=1e-12)
+    # one failing lane (k = 0.05 lands) does not spoil the others
+    assert a.status.tolist() == [0, 0, 0, 0, 1, 0, 0, 0, 0, 0]
+    # lane 7 equals the unbatched flight
+    p7 = P.replace(cy1=float(Pb.cy1[7]))
+    one = jb.simulate(p7, S.replace(Omega3=float(Sb.Omega3[7])), 200.0, **KW)
+    np.testing.assert_allclose(a.final.position[7], np.asarray(one.final.position), rtol=1e-10)
+
+
+def test_simulate_batch_bad_input(batch_inputs):
+    Pb, Sb = batch_inputs
+    with pytest.raises(ValueError, match="disagree on the batch size"):
+        jb.simulate_batch(Pb, S.replace(Omega3=np.ones(3) * 1.5), 100.0)
+    with pytest.raises(ValueError, match="chunk_size must be a positive integer"):
+        jb.simulate_batch(Pb, Sb, 100.0, chunk_size=0)
+    with pytest.raises(ValueError, match="t1 must be greater than t0"):
+        jb.simulate_batch(Pb, Sb, -1.0)
+
+
+def test_simulate_batch_on_two_cpu_devices_matches_one():
+    """Sharded over 2 CPU devices (XLA_FLAGS set before JAX starts, in a subprocess)."""
+    code = textwrap.dedent(
+        """
+        import json, jax
+        jax.config.update("jax_enable_x64", True)
+        import numpy as np, jaxboom as jb
+        assert len(jax.devices()) == 2
+        P = jb.Params.paper().replace(cy1=np.linspace(4.5, 5.5, 12))
+        two = jb.simulate_batch(P, jb.State.paper(), 150.0, chunk_size=5, rtol=1e-7, atol=1e-9)
+        one = jb.simulate_batch(P, jb.State.paper(), 150.0, chunk_size=5, devices=1, rtol=1e-7, atol=1e-9)
+        print(json.dumps([two.final.Y1.tolist(), one.final.Y1.tolist()]))
+        """
+    )
+    env = dict(os.environ, XLA_FLAGS="--xla_force_host_platform_device_count=2")
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr[-2000:]
+    two, one = json.loads(out.stdout.strip().splitlines()[-1])
+    np.testing.assert_allclose(two, one, rtol=1e-12)
+
+
+# --- sweep ------------------------------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def sweep_table(tmp_path_factory):
+    d = tmp_path_factory.mktemp("sweep_a")
+    return jb.sweep(SPEC, d, progress=False), d
+
+
+def test_sweep_table_contents(sweep_table):
+    table, d = sweep_table
+    n = 4 * 2 * 2  # n draws per grid point x grid(k) x grid(theta)
+    assert len(table["index"]) == n
+    for col in (
+        "params.cy1",
+        "params.k",
+        "state.Omega3",
+        "state.theta",
+        "closest_distance",
+        "t_closest",
+        "returned",
+        "landed",
+        "t_land",
+        "land_Y1",
+        "max_height",
+        "max_range",
+        "status",
+        "u_final",
+        "Omega3_final",
+    ):
+        assert col in table, col
+    heavy = table["params.k"] == 0.05
+    assert np.all(table["status"][heavy] == jb.Status.GROUND) and np.all(table["status"][~heavy] == 0)
+    assert np.all(table["landed"] == heavy)
+    assert np.all(np.isfinite(table["t_land"][heavy])) and np.all(np.isnan(table["t_land"][~heavy]))
+    np.testing.assert_array_equal(table["returned"], table["closest_distance"] <= 50.0)
+    assert np.all(table["max_range"] >= np.hypot(table["Y1_final"], table["Z1_final"]) - 1e-9)
+    assert np.all((table["state.Omega3"] >= 1.4) & (table["state.Omega3"] < 1.6))
+    # files, and the spec and versions in the metadata
+    import pyarrow.parquet as pq
+
+    meta = json.loads(pq.read_schema(d / "sweep.parquet").metadata[b"jaxboom"])
+    assert meta["spec"]["seed"] == 3 and "jax" in meta["versions"]
+    assert (d / "sweep.csv").read_text().splitlines()[0].startswith('"index","params.k"')
+    assert len(list((d / "chunks").glob("chunk_*.parquet"))) == 2
+
+
+def test_sweep_is_reproducible(sweep_table, tmp_path):
+    table, d = sweep_table
+    again = jb.sweep(SPEC, tmp_path, progress=False)
+    _equal_tables(table, again)
+    assert (tmp_path / "sweep.csv").read_bytes() == (d / "sweep.csv").read_bytes()
+
+
+def test_sweep_resumes_after_a_killed_run(sweep_table, tmp_path):
+    """Kill a sweep after its first chunk; the rerun skips it and gives a bit-identical table."""
+    spec = dict(SPEC, chunk_size=2)  # 8 chunks
+    full = jb.sweep(spec, tmp_path / "full", progress=False)
+    target = tmp_path / "killed"
+    code = (
+        "import jax; jax.config.update('jax_enable_x64', True); import jaxboom as jb; "
+        f"jb.sweep({spec!r}, {str(target)!r}, progress=False)"
+    )
+    proc = subprocess.Popen([sys.executable, "-c", code])
+    chunks = target / "chunks"
+    deadline = time.time() + 240
+    while time.time() < deadline and not (chunks.exists() and list(chunks.glob("chunk_*.parquet"))):
+        time.sleep(0.05)
+    proc.kill()
+    proc.wait()
+    done = sorted(chunks.glob("chunk_*.parquet"))
+    assert 1 <= len(done) < 8, len(done)
+    assert not (target / "sweep.parquet").exists()
+    first_mtime = done[0].stat().st_mtime_ns
+    resumed = jb.sweep(spec, target, progress=False)
+    assert done[0].stat().st_mtime_ns == first_mtime  # finished chunks were skipped
+    _equal_tables(full, resumed)
+    assert (target / "sweep.csv").read_bytes() == (tmp_path / "full" / "sweep.csv").read_bytes()
+
+
+def test_sweep_refuses_a_different_spec_in_the_same_folder(sweep_table):
+    _, d = sweep_table
+    with pytest.raises(ValueError, match="holds a different sweep"):
+        jb.sweep(dict(SPEC, seed=4), d, progress=False)
+
+
+def test_sweep_on_dask_local_cluster(sweep_table, tmp_path):
+    distributed = pytest.importorskip("distributed")
+    table, _ = sweep_table
+    with (
+        distributed.LocalCluster(
+            n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None, host="127.0.0.1"
+        ) as cluster,
+        distributed.Client(cluster) as client,
+    ):
+        got = jb.sweep(SPEC, tmp_path, client=client, progress=False)
+    for k in table:
+        np.testing.assert_allclose(
+            np.asarray(got[k], dtype=float), np.asarray(table[k], dtype=float), rtol=1e-12, equal_nan=True, err_msg=k
+        )
+
+
+def test_sampling_is_reproducible_and_per_field():
+    spec = validate_spec(SPEC)
+    a, b = sample_inputs(spec), sample_inputs(spec)
+    for k in a:
+        np.testing.assert_array_equal(a[k], b[k])
+    c = sample_inputs(validate_spec(dict(SPEC, seed=4)))
+    assert not np.array_equal(a["params.cy1"], c["params.cy1"])
+    np.testing.assert_array_equal(a["state.theta"], c["state.theta"])  # grids do not depend on the seed
+    loguni = sample_inputs(
+        validate_spec({"n": 2000, "t1": 1.0, "params": {"mu": {"dist": "loguniform", "low": 0.01, "high": 1.0}}})
+    )
+    assert abs(np.median(np.log10(loguni["params.mu"])) + 1.0) < 0.05
+
+
+@pytest.mark.parametrize(
+    ("patch", "match"),
+    [
+        ({"params": {"nope": 1.0}}, r"unknown field\(s\) \['params.nope'\]"),
+        ({"state": {"gamma": 1.0}}, r"unknown field\(s\) \['state.gamma'\]"),
+        ({"params": {"cx0": {"dist": "normal", "mean": 0.01, "std": -1.0}}}, "non-negative std"),
+        ({"params": {"cx0": {"dist": "uniform", "low": 2.0, "high": 1.0}}}, "needs low < high"),
+        ({"params": {"mu": {"dist": "loguniform", "low": 0.0, "high": 1.0}}}, "needs low > 0"),
+        ({"params": {"cx0": {"dist": "gamma"}}}, "dist must be one of"),
+        ({"params": {"cx0": {"dist": "grid", "values": []}}}, "non-empty list"),
+        ({"n": -5}, "n must be a positive count"),
+        ({"t1": 0.0}, "t1 must be a positive number"),
+        ({"t1": -3.0}, "t1 must be a positive number"),
+        ({"model": "magic"}, "model must be one of"),
+        ({"colour": "red"}, r"unknown spec keys \['colour'\]"),
+    ],
+)
+def test_bad_specs(patch, match, tmp_path):
+    spec = {k: v for k, v in SPEC.items() if k not in ("params", "state")} | patch
+    with pytest.raises(ValueError, match=match):
+        jb.sweep(spec, tmp_path, progress=False)
+    assert not (tmp_path / "chunks").exists()  # rejected before anything was written or compiled
+
+
+def test_cli_sweep(tmp_path, capsys):
+    from jaxboom.cli import main
+
+    spec = tmp_path / "spec.toml"
+    spec.write_text('n = 3\nt1 = 200.0\nchunk_size = 4\n[state]\nOmega3 = {dist = "grid", values = [1.4, 1.6]}\n')
+    assert main(["sweep", str(spec), "--out", str(tmp_path / "o"), "--quiet"]) == 0
+    out = capsys.readouterr().out
+    assert "6 throws in" in out and "status: COMPLETED 6" in out
+    assert (tmp_path / "o" / "sweep.parquet").exists()
