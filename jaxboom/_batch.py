@@ -143,7 +143,13 @@ def simulate_batch(
         model=model,
         **simulate_kwargs,
     )
-    fn, sharding = _compiled(_key(t1, ts, dict(model=model, **simulate_kwargs)), n_dev)
+    key = _key(t1, ts, dict(model=model, **simulate_kwargs))
+    try:
+        hash(key)
+    except TypeError:  # e.g. a model holding arrays (a TabulatedPolar law): compile without the cache
+        fn, sharding = _compiled.__wrapped__(key, n_dev)
+    else:
+        fn, sharding = _compiled(key, n_dev)
     starts = range(0, n, chunk)
     bar = None
     if progress:

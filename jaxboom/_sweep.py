@@ -19,7 +19,8 @@ A spec (a dict, or a TOML file for the CLI)::
     mu  = {dist = "loguniform", low = 0.05, high = 0.2}
     k   = 4e-5               # a plain number is "fixed"
 
-    [state]                  # u, phi, omega1, omega2, Omega3, X1, Y1, Z1, theta, sigma, psi
+    [state]                  # u, phi, omega1, omega2, Omega3, X1, Y1, Z1, theta, sigma, psi;
+                             # unspecified fields: State.paper() (theta, sigma, psi: its Euler angles)
     Omega3 = {dist = "grid", values = [1.3, 1.5, 1.7]}
     theta  = {dist = "uniform", low = 0.3, high = 0.7}
 

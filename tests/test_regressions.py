@@ -34,3 +34,16 @@ def test_quat_rate_broadcasts_over_leading_axes():
     qs = jnp.asarray(np.random.default_rng(0).normal(size=(3, 4)))
     want = jnp.stack([jb._attitude.quat_rate(q, 0.1, 0.2, 0.3) for q in qs])
     np.testing.assert_allclose(np.asarray(jb._attitude.quat_rate(qs, 0.1, 0.2, 0.3)), np.asarray(want), atol=1e-15)
+
+
+def test_simulate_batch_with_an_array_holding_model():
+    """simulate_batch's compile cache hashed its settings; a model holding arrays (a tabulated
+    polar) is unhashable and raised TypeError before the cache was made optional."""
+    from jaxboom.models import Strip, TabulatedPolar
+
+    a = np.linspace(-0.6, 0.6, 25)
+    model = Strip(law=TabulatedPolar(a, 0.01 + 4 * a**2, 5 * a), n_span=4, n_gamma=12)
+    tr = jb.simulate_batch(jb.Params.paper().replace(cy1=np.array([4.9, 5.1])), jb.State.paper(), 10.0, model=model)
+    assert tr.status.tolist() == [0, 0]
+    one = jb.simulate(jb.Params.paper(), jb.State.paper(), 10.0, model=model)
+    np.testing.assert_allclose(tr.final.Y1, float(one.final.Y1), rtol=1e-10)  # the table ignores cy1
