@@ -11,7 +11,7 @@ A spec (a dict, or a TOML file for the CLI)::
     n_save = 201             # saved samples per flight, for the metrics
     catch_radius = 5.0       # "came back" if the closest return is within this (units of l)
     chunk_size = 1024
-    x64 = true               # float64 (set on every worker too)
+    x64 = true               # float64 for the flights (a context: the caller's JAX config is untouched)
 
     [params]                 # any jaxboom.Params field; unspecified fields: Params.paper()
     cx0 = {dist = "normal", mean = 0.01, std = 0.0005}
@@ -289,13 +289,14 @@ def run_chunk(spec_json: str, inputs: dict, n: int, n_devices: int = 1) -> dict:
     import jax
 
     spec = json.loads(spec_json)
-    jax.config.update("jax_enable_x64", spec["x64"])
     size = int(math.ceil(spec["chunk_size"] / n_devices) * n_devices)
-    fn, sharding = _chunk_fn(spec_json, n_devices)
-    P, S = _build(inputs, 0, n, size)
-    if sharding is not None:
-        P, S = jax.device_put((P, S), sharding)
-    out = jax.device_get(fn(P, S))
+    # float64 or not as the spec says, without touching the caller's global JAX configuration
+    with jax.enable_x64(spec["x64"]):
+        fn, sharding = _chunk_fn(spec_json, n_devices)
+        P, S = _build(inputs, 0, n, size)
+        if sharding is not None:
+            P, S = jax.device_put((P, S), sharding)
+        out = jax.device_get(fn(P, S))
     return {k: np.asarray(v)[:n] for k, v in out.items()}
 
 

@@ -47,3 +47,21 @@ def test_simulate_batch_with_an_array_holding_model():
     assert tr.status.tolist() == [0, 0]
     one = jb.simulate(jb.Params.paper(), jb.State.paper(), 10.0, model=model)
     np.testing.assert_allclose(tr.final.Y1, float(one.final.Y1), rtol=1e-10)  # the table ignores cy1
+
+
+def test_sweep_leaves_the_callers_x64_setting_alone(tmp_path):
+    """run_chunk used to call jax.config.update('jax_enable_x64', ...) in the caller's process."""
+    import subprocess
+    import sys
+
+    code = (
+        "import jax, jaxboom as jb; "
+        f"jb.sweep({{'n': 2, 't1': 20.0, 'chunk_size': 2, 'n_save': 5}}, {str(tmp_path)!r}, progress=False); "
+        "import jax.numpy as jnp; print(jnp.zeros(1).dtype, jax.config.jax_enable_x64)"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert out.stdout.split()[-2:] == ["float32", "False"]
+    import pyarrow.parquet as pq
+
+    assert pq.read_table(tmp_path / "sweep.parquet").schema.field("u_final").type == "double"
