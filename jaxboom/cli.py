@@ -188,6 +188,100 @@ def _sweep(args: argparse.Namespace) -> int:
     return 0
 
 
+def _throw(args: argparse.Namespace) -> int:
+    import jax
+
+    jax.config.update("jax_enable_x64", True)
+    import numpy as np
+
+    from . import Params, PhysicalParams, State, simulate, trajectory_si
+    from ._metrics import flight_summary
+    from .models import BoundedLaw, Strip
+
+    l, V0 = args.radius, args.speed
+    phys = PhysicalParams(
+        mass=args.mass / 1000.0,
+        radius=l,
+        span_fraction=args.span_fraction,
+        chord=args.chord,
+        offset=0.0,
+        A=args.mass / 1000.0 * l * l * args.inertia / 2,
+        C=args.mass / 1000.0 * l * l * args.inertia,
+        beta=np.radians(args.pitch),
+        cx0=args.cx0,
+        cx1=args.cx1,
+        cy1=args.cy1,
+    )
+    params = Params.from_physical(phys, V0)
+    state0 = State.from_throw(
+        speed=V0,
+        spin=args.spin,
+        radius=l,
+        layover=args.layover,
+        elevation=args.elevation,
+        direction=args.direction,
+        release_height=args.height,
+    )
+    t1 = args.max_time * V0 / l
+    ts = np.linspace(0.0, t1, 1201)
+    wind = None
+    if args.wind:
+        a = np.radians(args.wind_from)
+        # wind blowing FROM azimuth wind_from (0: from ahead, +Y), in units of V0
+        wind = [0.0, -args.wind * np.cos(a) / V0, -args.wind * np.sin(a) / V0]
+    model = Strip(law=BoundedLaw(), n_gamma=args.n_gamma)
+    tr = simulate(params, state0, t1, ts=ts, model=model, wind=wind, rtol=1e-7, atol=1e-9, max_steps=10**6)
+    si = trajectory_si(tr, l=l, V0=V0)
+    summ = flight_summary(tr)
+    ok = np.asarray(tr.reached)
+    fin = np.asarray(tr.final.position) * l
+    print(
+        f"throw: {V0:g} m/s, {args.spin:g} rev/s, layover {args.layover:g} deg, elevation {args.elevation:g} deg,"
+        f" release {args.height:g} m; boomerang {args.mass:g} g, tip radius {l:g} m"
+    )
+    print(f"  {tr.messages()} after {si['t_end']:.2f} s")
+    print(
+        f"  end point: {np.hypot(fin[1], fin[2]):.2f} m from the thrower (forward {fin[1]:.2f} m, left {fin[2]:.2f} m),"
+        f" height {fin[0]:.2f} m"
+    )
+    d_ret, t_ret = float(summ.closest_distance) * l, float(summ.t_closest) * l / V0
+    print(f"  closest return after the turn: {d_ret:.2f} m at {t_ret:.2f} s")
+    print(f"  top height {float(summ.max_height) * l:.2f} m; farthest point {float(summ.far_distance) * l:.2f} m")
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    pos = si["position"][ok]
+    fig, ax = plt.subplots(1, 3, figsize=(15, 4.6), layout="constrained")
+    ax[0].plot(pos[:, 2], pos[:, 1], color="tab:blue")
+    ax[0].plot([0], [0], "k*", ms=12, label="thrower")
+    ax[0].plot([pos[-1, 2]], [pos[-1, 1]], "rx", ms=10, label="end")
+    ax[0].set_xlabel("left (m)")
+    ax[0].set_ylabel("forward (m)")
+    ax[0].set_aspect("equal", adjustable="datalim")
+    ax[0].invert_xaxis()
+    ax[0].set_title("top view")
+    ax[0].legend()
+    ax[1].plot(np.hypot(pos[:, 1], pos[:, 2]), pos[:, 0])
+    ax[1].set_xlabel("horizontal distance from the thrower (m)")
+    ax[1].set_ylabel("height (m)")
+    ax[1].set_title("side view")
+    t = si["t"][ok]
+    ax[2].plot(t, si["speed"][ok], label="speed (m/s)")
+    ax[2].plot(t, si["spin"][ok], label="spin (rev/s)")
+    ax[2].set_xlabel("time (s)")
+    ax[2].legend()
+    ax[2].set_title("speed and spin")
+    for a_ in ax:
+        a_.grid(alpha=0.3)
+    out = pathlib.Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out / "throw.png", dpi=110)
+    print(f"wrote {out / 'throw.png'}")
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="jaxboom", description="Boomerang flight simulator (Kuleshov 2010 model).")
     sub = parser.add_subparsers(dest="command", required=True)
@@ -216,6 +310,28 @@ def main(argv: list[str] | None = None) -> int:
     w.add_argument("--scheduler", default=None, help="address of a Dask scheduler, e.g. tcp://10.0.0.5:8786")
     w.add_argument("--quiet", action="store_true")
     w.set_defaults(func=_sweep)
+    t = sub.add_parser("throw", help="fly a throw in physical units (strip model, bounded law) and plot it in metres")
+    t.add_argument("--speed", type=float, default=25.0, help="release speed, m/s")
+    t.add_argument("--spin", type=float, default=10.0, help="spin, rev/s")
+    t.add_argument("--layover", type=float, default=20.0, help="disc angle from vertical, deg")
+    t.add_argument("--elevation", type=float, default=5.0, help="release angle above horizontal, deg")
+    t.add_argument("--direction", type=float, default=0.0, help="azimuth of the throw, deg (+: to the left)")
+    t.add_argument("--height", type=float, default=1.8, help="release height, m")
+    t.add_argument("--mass", type=float, default=100.0, help="mass, g")
+    t.add_argument("--radius", type=float, default=0.25, help="tip radius, m")
+    t.add_argument("--chord", type=float, default=0.05, help="wing chord, m")
+    t.add_argument("--span-fraction", type=float, default=0.7, help="wing span fraction eps")
+    t.add_argument("--inertia", type=float, default=1 / 3, help="C / (m l^2) (1/3: four uniform rods)")
+    t.add_argument("--pitch", type=float, default=4.0, help="wing pitch beta, deg")
+    t.add_argument("--cx0", type=float, default=0.05)
+    t.add_argument("--cx1", type=float, default=1.0)
+    t.add_argument("--cy1", type=float, default=4.0)
+    t.add_argument("--wind", type=float, default=0.0, help="wind speed, m/s")
+    t.add_argument("--wind-from", type=float, default=0.0, help="azimuth the wind blows from, deg (0: from ahead)")
+    t.add_argument("--max-time", type=float, default=10.0, help="longest flight time, s")
+    t.add_argument("--n-gamma", type=int, default=64, help="gamma quadrature points of the strip model")
+    t.add_argument("--out", default="out")
+    t.set_defaults(func=_throw)
     args = parser.parse_args(argv)
     if args.command == "paper":
         if not args.t1 > 0:

@@ -130,3 +130,32 @@ def test_trajectory_si():
     assert si["speed"][0] == pytest.approx(25.0)
     assert si["spin"][0] == pytest.approx(1.5 * 25.0 / (2 * math.pi * 0.25))
     assert ph.trajectory_si is jb.trajectory_si
+
+
+def test_cli_throw(tmp_path, capsys):
+    from jaxboom.cli import main
+
+    assert (
+        main(
+            [
+                "throw",
+                "--speed",
+                "25",
+                "--spin",
+                "10",
+                "--layover",
+                "20",
+                "--max-time",
+                "3",
+                "--n-gamma",
+                "24",
+                "--out",
+                str(tmp_path),
+            ]
+        )
+        == 0
+    )
+    out = capsys.readouterr().out
+    assert "throw: 25 m/s, 10 rev/s, layover 20 deg" in out
+    assert "end point:" in out and "closest return after the turn:" in out and "top height" in out
+    assert (tmp_path / "throw.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
