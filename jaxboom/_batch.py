@@ -81,7 +81,12 @@ def _compiled(kwargs_key, n_devices):
     def one(p, s):
         return simulate(p, s, t1, ts=ts, **kwargs)
 
-    fn = jax.vmap(one)
+    return jit_over_devices(jax.vmap(one), n_devices)
+
+
+def jit_over_devices(fn, n_devices: int):
+    """``(jit(fn), sharding)``: with n_devices > 1 the leading (batch) axis of the inputs and
+    outputs is sharded over the first n_devices local devices; otherwise sharding is None."""
     if n_devices > 1:
         mesh = Mesh(np.asarray(jax.devices()[:n_devices]), ("batch",))
         sharding = NamedSharding(mesh, PartitionSpec("batch"))

@@ -8,7 +8,7 @@ import equinox as eqx
 import jax.numpy as jnp
 from jaxtyping import ArrayLike, Float
 
-from ._checks import check_field
+from ._checks import check_field, format_range
 
 __all__ = ["Params"]
 
@@ -102,8 +102,7 @@ class Params(eqx.Module):
     def describe(name: str) -> str:
         """Meaning and allowed range of a field, e.g. ``"eps: wing span fraction ... (allowed (0, 1])"``."""
         lo, hi, lo_open, hi_open, meaning = _RANGES[name]
-        rng = ("(" if lo_open else "[") + ("-inf" if lo is None else f"{lo:g}") + ", "
-        rng += ("inf" if hi is None else f"{hi:g}") + (")" if hi_open or hi is None else "]")
+        rng = format_range(lo, hi, lo_open, hi_open)
         return f"{name}: {meaning} (allowed {rng})"
 
     @property

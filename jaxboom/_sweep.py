@@ -274,14 +274,9 @@ def _chunk_fn(spec_json: str, n_devices: int):
             "n_steps": tr.n_steps,
         }
 
-    fn = jax.vmap(one)
-    if n_devices > 1:
-        from jax.sharding import Mesh, NamedSharding, PartitionSpec
+    from ._batch import jit_over_devices
 
-        mesh = Mesh(np.asarray(jax.devices()[:n_devices]), ("batch",))
-        sh = NamedSharding(mesh, PartitionSpec("batch"))
-        return jax.jit(fn, in_shardings=sh, out_shardings=sh), sh
-    return jax.jit(fn), None
+    return jit_over_devices(jax.vmap(one), n_devices)
 
 
 def run_chunk(spec_json: str, inputs: dict, n: int, n_devices: int = 1) -> dict:
