@@ -9,7 +9,7 @@ from jaxtyping import Array, ArrayLike, Float, Int
 
 from ._simulate import Trajectory
 
-__all__ = ["FlightSummary", "flight_summary"]
+__all__ = ["FlightSummary", "FlightMetrics", "flight_summary"]
 
 
 class FlightSummary(NamedTuple):
@@ -97,3 +97,28 @@ def flight_summary(traj: Trajectory, launch: ArrayLike | None = None) -> FlightS
         t_end=traj.t_end,
         status=traj.status,
     )
+
+
+class FlightMetrics(NamedTuple):
+    """Metrics accumulated during the flight by the fused engine (``simulate_fast(metrics=True)``).
+
+    Dimensionless like :class:`FlightSummary` (lengths in l, times in l / V0), from every
+    accepted step rather than from saved samples, so a sweep stores no trajectory:
+
+    - ``t_turn``, ``far_distance``: the start of the first step over which the distance from the
+      launch point decreases, and the distance there (the far end of the first loop). A
+      flight whose distance never decreases has ``t_turn = t_end`` and its end point;
+    - ``t_closest``, ``closest_distance``, ``closest_point``: the closest approach to the launch
+      point after the turn, exact on each step's chord;
+    - ``max_height``, ``t_max_height``: the top of the flight (X1 is height) at step ends;
+    - ``max_range``: the largest horizontal distance (Y1, Z1) from the launch point at step ends.
+    """
+
+    t_turn: Float[Array, "*batch"]
+    far_distance: Float[Array, "*batch"]
+    t_closest: Float[Array, "*batch"]
+    closest_distance: Float[Array, "*batch"]
+    closest_point: Float[Array, "*batch 3"]
+    max_height: Float[Array, "*batch"]
+    t_max_height: Float[Array, "*batch"]
+    max_range: Float[Array, "*batch"]

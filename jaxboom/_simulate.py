@@ -60,6 +60,8 @@ class Trajectory(eqx.Module):
       reached).
     - ``status``: :class:`Status` code (int32).
     - ``n_steps``: accepted solver steps.
+    - ``metrics``: :class:`~jaxboom.FlightMetrics` accumulated during the flight
+      (``simulate_fast(..., metrics=True)`` and the jobs built on it), else None.
     """
 
     ts: Float[Array, "*batch n"]
@@ -68,6 +70,7 @@ class Trajectory(eqx.Module):
     t_end: Float[Array, "*batch"]
     status: Int[Array, "*batch"]
     n_steps: Int[Array, "*batch"]
+    metrics: object = None
 
     @property
     def position(self) -> Float[Array, "*batch n 3"]:

@@ -16,7 +16,10 @@ from hypothesis import strategies as st
 
 import jaxboom as jb
 from jaxboom import Status, simulate_fast
+from jaxboom import _engine as E
 from jaxboom import _fused as F
+from jaxboom._engine import _layout as L
+from jaxboom._engine import _loop, _tableaus
 
 S = jb.State.paper()
 P = jb.Params.paper()
@@ -114,7 +117,7 @@ def test_n_wings_scaling_matches_simulate():
     np.testing.assert_allclose(np.asarray(fast.final.position), np.asarray(ref.final.position), rtol=1e-8)
 
 
-@pytest.mark.parametrize("method", F.METHODS)
+@pytest.mark.parametrize("method", E.METHODS)
 def test_ground_event_matches_simulate(method):
     heavy = P.replace(k=0.05)  # lands at tau ~ 35
     fast = simulate_fast(heavy, S, 200.0, method=method, rtol=1e-8, atol=1e-10)
@@ -136,15 +139,15 @@ def test_stalled_and_max_steps():
 
 def test_failing_lane_does_not_spoil_the_others():
     """A non-finite lane is retried with quarter steps and then reported FAILED on its own."""
-    Prows = F._params_rows(jb.Params(**{f: jnp.full(3, float(getattr(P, f))) for f in jb.Params.fields()}))
-    Y0 = F._state_rows(S)[:, None] * jnp.ones((1, 3))
-    Y0 = Y0.at[F.U, 1].set(jnp.nan)
-    cfg = dict(method="dopri5", rtol=1e-6, atol=1e-9, scale=1.0, lanes=2, max_steps=1000, stop_at_ground=False)
-    cfg["u_min"] = 1e-2
-    Yf, tf, status, steps = F._solve_block(Prows, Y0, jnp.full(3, 0.1), 0.0, 50.0, cfg)
-    assert np.asarray(status).tolist() == [Status.COMPLETED, Status.FAILED, Status.COMPLETED]
-    np.testing.assert_array_equal(np.asarray(Yf[:, 0]), np.asarray(Yf[:, 2]))
-    assert int(steps[1]) == 0
+    Prows = L.param_rows(P, jnp.zeros(3), jnp.float64)[:, None] * jnp.ones((1, 3))
+    Y0 = L.state_rows(S, False, jnp.float64)[:, None] * jnp.ones((1, 3))
+    Y0 = Y0.at[L.U, 1].set(jnp.nan)
+    cfg = E.Config("dopri5", 1e-6, 1e-9, 2, 1000, False, 1e-2, False, "clip", 0, False, 1)
+    f = L.derivative(jb.models.Averaged(), False)
+    res = _loop.solve_block(f, lambda p: p[1], Prows, Y0, jnp.full(3, 0.1), jnp.zeros((3, 1)), 0.0, 50.0, cfg)
+    assert np.asarray(res["status"]).tolist() == [Status.COMPLETED, Status.FAILED, Status.COMPLETED]
+    np.testing.assert_array_equal(np.asarray(res["Y"][:, 0]), np.asarray(res["Y"][:, 2]))
+    assert int(res["steps"][1]) == 0
 
 
 def test_forward_mode_derivative_matches_fd_and_simulate():
@@ -204,19 +207,23 @@ _dp_jit = jax.jit(
 
 
 def test_tableaus():
-    """KenCarp4 is diffrax's tableau; both tableaus are consistent (rows sum to c, b sums to 1)."""
+    """The engine's tableaus are diffrax's, and consistent (rows sum to c, b sums to 1, e to 0)."""
     from diffrax._solver import kencarp4 as kc
 
-    for ours, theirs in ((F._KC_AE, kc._explicit_tableau.a_lower), (F._KC_AI, kc._implicit_tableau.a_lower)):
+    K, D = _tableaus.KENCARP4, _tableaus.DOPRI5
+    for ours, theirs in ((K.ae, kc._explicit_tableau.a_lower), (K.ai, kc._implicit_tableau.a_lower)):
         for a, b in zip(ours, theirs, strict=True):
             np.testing.assert_allclose(a, np.asarray(b), rtol=1e-15)
-    np.testing.assert_allclose(F._KC_B, np.asarray(kc._b_sol), rtol=1e-15)
+    np.testing.assert_allclose(K.b, np.asarray(kc._b_sol), rtol=1e-15)
     c = np.asarray(kc._c)
-    np.testing.assert_allclose([sum(r) + 0.25 for r in F._KC_AI], c, rtol=1e-12)
-    np.testing.assert_allclose([sum(r) for r in F._KC_AE], c, rtol=1e-12)
-    np.testing.assert_allclose(sum(F._KC_B), 1.0, rtol=1e-14)
-    np.testing.assert_allclose([sum(r) for r in F._DP_A], [1 / 5, 3 / 10, 4 / 5, 8 / 9, 1.0, 1.0], rtol=1e-14)
-    assert abs(sum(F._DP_E)) < 1e-15
+    np.testing.assert_allclose([sum(r) + K.gamma for r in K.ai], c, rtol=1e-12)
+    np.testing.assert_allclose([sum(r) for r in K.ae], c, rtol=1e-12)
+    np.testing.assert_allclose(sum(K.b), 1.0, rtol=1e-14)
+    assert abs(sum(K.e)) < 1e-15
+    np.testing.assert_allclose([sum(r) for r in D.a], [1 / 5, 3 / 10, 4 / 5, 8 / 9, 1.0, 1.0], rtol=1e-14)
+    np.testing.assert_allclose(D.b[:5], [35 / 384, 0.0, 500 / 1113, 125 / 192, -2187 / 6784], rtol=1e-14)
+    np.testing.assert_allclose(sum(D.b), 1.0, rtol=1e-14)
+    assert abs(sum(D.e)) < 1e-15 and D.fsal and D.a[-1] == D.b
 
 
 def test_trig_free_rhs_equals_the_model():
@@ -236,23 +243,32 @@ def test_trig_free_rhs_equals_the_model():
         q=q / np.linalg.norm(q, axis=-1, keepdims=True),
     )
     Pn = _perturbed(n, seed=2)
-    fast = np.asarray(F._f(F._state_rows(state), Pn, 1.0))
+    Y = L.state_rows(state, False, jnp.float64)
+    fast = np.asarray(L.derivative(jb.models.Averaged(), False)(L.param_rows(Pn, jnp.zeros(3), jnp.float64), Y, 0.0))
     ref = jax.vmap(lambda s, p: jb.models.averaged.rhs(0.0, s, p))(state, Pn)
-    for row, name in ((F.U, "u"), (F.PHI, "phi"), (F.W1, "omega1"), (F.W2, "omega2"), (F.W3, "Omega3")):
+    for row, name in ((L.U, "u"), (L.PHI, "phi"), (L.W1, "omega1"), (L.W2, "omega2"), (L.W3, "Omega3")):
         np.testing.assert_allclose(fast[row], np.asarray(getattr(ref, name)), rtol=1e-12, atol=1e-15)
-    for row, name in ((F.X, "X1"), (F.Y, "Y1"), (F.Z, "Z1")):
+    for row, name in ((L.X, "X1"), (L.Y, "Y1"), (L.Z, "Z1")):
         np.testing.assert_allclose(fast[row], np.asarray(getattr(ref, name)), rtol=1e-12, atol=1e-15)
-    np.testing.assert_allclose(fast[F.QW : F.QZ + 1].T, np.asarray(ref.q), rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(fast[L.QW : L.QZ + 1].T, np.asarray(ref.q), rtol=1e-12, atol=1e-15)
     phi_dot = np.asarray(ref.phi)
-    np.testing.assert_allclose(fast[F.COS], -np.sin(np.asarray(state.phi)) * phi_dot, rtol=1e-12, atol=1e-15)
-    np.testing.assert_allclose(fast[F.SIN], np.cos(np.asarray(state.phi)) * phi_dot, rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(fast[L.COS], -np.sin(np.asarray(state.phi)) * phi_dot, rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(fast[L.SIN], np.cos(np.asarray(state.phi)) * phi_dot, rtol=1e-12, atol=1e-15)
 
 
 @pytest.mark.parametrize(
     "kwargs, match",
     [
         (dict(method="rk4"), "method must be one of"),
-        (dict(model="strip"), "averaged model only"),
+        (dict(model="nonsense"), "unknown model"),
+        (dict(save="spline"), "save must be one of"),
+        (dict(devices=0), "devices must be an integer"),
+        (dict(u_min=-1.0), "u_min"),
+        (dict(ts=[0.0, 700.0]), "ts must lie in"),
+        (dict(ts=[5.0, 1.0]), "non-decreasing"),
+        (dict(ts=[]), "non-empty"),
+        (dict(wind=[1.0, 2.0]), "wind must be"),
+        (dict(wind=[0.0, float("nan"), 0.0]), "wind must be finite"),
         (dict(lanes=0), "lanes must be a positive integer"),
         (dict(max_steps=0), "max_steps must be a positive integer"),
         (dict(rtol=-1.0), "rtol"),
@@ -269,7 +285,7 @@ def test_bad_input_state_and_batch():
         simulate_fast(P, jb.State(**{**_fields(S), "gamma": 0.0}), T1)
     with pytest.raises(ValueError, match="launch height"):
         simulate_fast(P, S.replace(X1=0.0), T1)
-    with pytest.raises(ValueError, match="batch sizes disagree"):
+    with pytest.raises(ValueError, match="disagree on the batch size"):
         simulate_fast(P.replace(cy1=jnp.ones(3) * 5), S.replace(X1=jnp.ones(2) * 20), T1)
     with pytest.raises(TypeError):
         simulate_fast({"chi": 1.0}, S, T1)

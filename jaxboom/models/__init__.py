@@ -18,9 +18,11 @@ from __future__ import annotations
 from collections.abc import Callable
 
 from . import averaged, blade, laws, printed, strip
+from ._base import LoadsModel
 from .averaged import Averaged
 from .blade import Blade
 from .laws import BoundedLaw, CoefficientLaw, PaperLaw, TabulatedPolar
+from .printed import Printed
 from .strip import Strip
 
 __all__ = [
@@ -29,15 +31,18 @@ __all__ = [
     "strip",
     "blade",
     "laws",
+    "LoadsModel",
     "Averaged",
     "Strip",
     "Blade",
+    "Printed",
     "CoefficientLaw",
     "PaperLaw",
     "BoundedLaw",
     "TabulatedPolar",
     "MODELS",
     "get_rhs",
+    "resolve",
 ]
 
 MODELS: dict[str, Callable] = {
@@ -46,6 +51,23 @@ MODELS: dict[str, Callable] = {
     "strip": strip.rhs,
     "blade": blade.rhs,
 }
+
+
+_OBJECTS = {"averaged": Averaged, "printed": Printed, "strip": Strip, "blade": Blade}
+
+
+def resolve(model: str | Callable) -> Callable:
+    """The model object for a name (``"averaged"`` -> ``Averaged()``, ...) or the callable itself.
+
+    Both integrators take the result: a :class:`LoadsModel` goes through the rigid-body core,
+    any other callable ``rhs(t, state, params)`` is used as it is.
+    """
+    if callable(model):
+        return model
+    try:
+        return _OBJECTS[model]()
+    except (KeyError, TypeError):
+        raise ValueError(f"unknown model {model!r}; choose one of {sorted(MODELS)} or pass a callable rhs") from None
 
 
 def get_rhs(model: str | Callable) -> Callable:

@@ -34,8 +34,9 @@ import equinox as eqx
 from jaxtyping import ArrayLike
 
 from .._params import Params
-from .._rigid_body import Loads, rigid_body_rhs
+from .._rigid_body import Loads
 from .._state import State
+from ._base import LoadsModel
 
 __all__ = ["Averaged", "loads", "rhs", "span_integrals"]
 
@@ -87,14 +88,7 @@ def loads(
     return Loads(f_xi, f_eta, f_zeta, m_xi, m_eta, m_zeta)
 
 
-def rhs(t, state: State, params: Params) -> State:
-    """Pure right-hand side d state / d tau of the averaged model (4 wings)."""
-    del t
-    L = loads(params, state.u, state.phi, state.omega1, state.omega2, state.Omega3)
-    return rigid_body_rhs(params, state, L)
-
-
-class Averaged(eqx.Module):
+class Averaged(LoadsModel):
     """The averaged model for N identical, equally spaced wings (N >= 3).
 
     The gamma-average of N wings is exactly N times the average of one wing, so the closed
@@ -109,8 +103,14 @@ class Averaged(eqx.Module):
 
     def loads(self, params: Params, u, phi, omega1, omega2, Omega3) -> Loads:
         L = loads(params, u, phi, omega1, omega2, Omega3)
+        if self.n_wings == 4:
+            return L
         return Loads(*(self.n_wings / 4 * f for f in L))
 
-    def __call__(self, t, state: State, params: Params) -> State:
-        L = self.loads(params, state.u, state.phi, state.omega1, state.omega2, state.Omega3)
-        return rigid_body_rhs(params, state, L)
+
+_DEFAULT = Averaged()
+
+
+def rhs(t, state: State, params: Params) -> State:
+    """Pure right-hand side d state / d tau of the averaged model (4 wings): ``Averaged()``."""
+    return _DEFAULT(t, state, params)

@@ -23,8 +23,9 @@ import jax
 import jax.numpy as jnp
 
 from .._params import Params
-from .._rigid_body import Loads, rigid_body_rhs
+from .._rigid_body import Loads
 from .._state import State
+from ._base import LoadsModel
 from ._strip_theory import element_loads, gauss_legendre_span
 from .laws import CoefficientLaw, PaperLaw
 from .strip import _check_orders
@@ -32,7 +33,7 @@ from .strip import _check_orders
 __all__ = ["Blade", "loads", "rhs"]
 
 
-class Blade(eqx.Module):
+class Blade(LoadsModel):
     """Unaveraged model; an instance is a right-hand side ``(t, state, params)`` needing ``state.gamma``."""
 
     law: CoefficientLaw = PaperLaw()
@@ -52,12 +53,6 @@ class Blade(eqx.Module):
         g = ex(gamma) + 2 * math.pi * jnp.arange(self.n_wings) / self.n_wings  # (..., 1, N)
         el = element_loads(self.law, p, ex(u), ex(phi), ex(omega1), ex(omega2), ex(Omega3), x, g)
         return Loads(*(jnp.sum(w * f, axis=(-2, -1)) for f in el))
-
-    def __call__(self, t, state: State, params: Params) -> State:
-        if state.gamma is None:
-            raise ValueError("the blade model needs the blade angle: give State.gamma (simulate starts it at 0)")
-        L = self.loads(params, state.u, state.phi, state.omega1, state.omega2, state.Omega3, state.gamma)
-        return rigid_body_rhs(params, state, L)
 
 
 _DEFAULT = Blade()

@@ -18,13 +18,15 @@ second-order position kinematics X1' = u (p3 phi + p2 (1 - phi^2/2)), ..., is as
 
 from __future__ import annotations
 
+import equinox as eqx
+
 from .._attitude import quat_rate, rotation_matrix
 from .._params import Params
 from .._rigid_body import omega3
 from .._state import State
 from . import averaged
 
-__all__ = ["rhs"]
+__all__ = ["Printed", "rhs"]
 
 
 def rhs(t, state: State, params: Params) -> State:
@@ -86,3 +88,15 @@ def rhs(t, state: State, params: Params) -> State:
     dq = quat_rate(state.q, w1, w2, w3)
     dgamma = None if state.gamma is None else W3 - w3
     return State(u=du, phi=dphi, omega1=dw1, omega2=dw2, Omega3=dW3, X1=dX[0], Y1=dX[1], Z1=dX[2], q=dq, gamma=dgamma)
+
+
+class Printed(eqx.Module):
+    """The printed equations as a model object (``model="printed"``): a right-hand side, not loads.
+
+    The print is a complete set of equations of its own (with the paper's second-order
+    kinematics), so it does not go through the rigid-body core; both integrators call
+    :func:`rhs` unchanged.
+    """
+
+    def __call__(self, t, state: State, params: Params) -> State:
+        return rhs(t, state, params)

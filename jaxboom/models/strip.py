@@ -26,8 +26,9 @@ import jax
 import jax.numpy as jnp
 
 from .._params import Params
-from .._rigid_body import Loads, rigid_body_rhs
+from .._rigid_body import Loads
 from .._state import State
+from ._base import LoadsModel
 from ._strip_theory import element_loads, gauss_legendre_span
 from .laws import CoefficientLaw, PaperLaw
 
@@ -43,7 +44,7 @@ def _check_orders(n_wings, n_span, n_gamma=None):
         raise ValueError(f"n_gamma must be an integer >= 4, got {n_gamma!r}")
 
 
-class Strip(eqx.Module):
+class Strip(LoadsModel):
     """Strip-theory model with quadrature; an instance is a right-hand side ``(t, state, params)``."""
 
     law: CoefficientLaw = PaperLaw()
@@ -64,10 +65,6 @@ class Strip(eqx.Module):
         el = element_loads(self.law, p, ex(u), ex(phi), ex(omega1), ex(omega2), ex(Omega3), x, g)
         scale = self.n_wings / self.n_gamma
         return Loads(*(scale * jnp.sum(w * f, axis=(-2, -1)) for f in el))
-
-    def __call__(self, t, state: State, params: Params) -> State:
-        L = self.loads(params, state.u, state.phi, state.omega1, state.omega2, state.Omega3)
-        return rigid_body_rhs(params, state, L)
 
 
 _DEFAULT = Strip()

@@ -1,0 +1,407 @@
+"""The fused loop: one XLA while loop, lanes of flights, one adaptive step per iteration.
+
+Each iteration advances every lane by one trial step of its own size. A lane whose flight
+ends writes its final state, status and metrics into the output arrays and takes the next
+pending flight (lane refill), so no lane idles while the slowest flight of a block finishes.
+
+Per accepted step [t, t + h], for each lane:
+
+- **saves**: every save time in (t, t + h] (and t0 itself) is written. With ``save="clip"``
+  steps are shortened to end on the next save time, so a saved state is a step end and as
+  accurate as the final state. With ``save="dense"`` steps are not shortened and the save is
+  the cubic Hermite interpolant through (y_n, f_n) and (y_n+1, f_n+1).
+- **metrics** (``metrics=True``): the top height and its time; the largest horizontal
+  distance from the launch point; the turn, the first step over which the distance from the
+  launch point decreases (its start is ``t_turn``, the distance there ``far_distance``); after
+  it, the closest approach to the launch point, found exactly on each step's chord (the arc
+  deviates from its chord by h^2 kappa / 8, ~1e-3 l here).
+- **events**: ground contact (X1 = 0) by secant-shortened steps until the crossing lands
+  within ``atol`` of the ground, then one Newton step along f after the loop (which also gives
+  the derivative of the landing point); u < u_min gives STALLED; a non-finite trial step is
+  retried with a quarter step and, after 16 such, FAILED; the step limit gives MAX_STEPS.
+
+Step sizes are under ``stop_gradient``: forward-mode derivatives are those of the numerical
+flight with its accepted steps held fixed.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+
+from ._layout import U, W1, W2, W3, X, Y, Z, n_rows, norm_rows
+from ._tableaus import TABLEAUS, Additive, Explicit
+
+__all__ = ["Config", "solve_block", "initial_step"]
+
+_MAX_NONFINITE = 16
+COMPLETED, GROUND, STALLED, MAX_STEPS, FAILED = range(5)  # jaxboom.Status codes
+
+
+class Config(NamedTuple):
+    """Static settings of a solve (hashable: part of the compilation key)."""
+
+    method: str
+    rtol: float
+    atol: float
+    lanes: int
+    max_steps: int
+    stop_at_ground: bool
+    u_min: float
+    has_gamma: bool
+    save: str  # "clip" | "dense"
+    n_save: int  # 0: no saves
+    metrics: bool
+    devices: int
+
+
+def _combine(Ya, h, coefs, ks):
+    """Ya + h sum_j coefs[j] ks[j] (zero coefficients skipped; one fused kernel)."""
+    acc = None
+    for c, k in zip(coefs, ks, strict=False):
+        if c != 0.0:
+            acc = c * k if acc is None else acc + c * k
+    return Ya if acc is None else Ya + h * acc
+
+
+def _step_explicit(tab: Explicit, f, Ya, t, h):
+    ks = [f(Ya, t)]
+    z = Ya
+    for row, c in zip(tab.a, tab.c, strict=True):
+        z = _combine(Ya, h, row, ks)
+        ks.append(f(z, t + c * h))
+    if tab.fsal:  # the last stage is evaluated at y1 (its row is b): f(y1) comes free
+        y1, f1 = z, ks[-1]
+    else:
+        y1, f1 = _combine(Ya, h, tab.b, ks), None
+    err = _combine(jnp.zeros_like(Ya), h, tab.e, ks)
+    return y1, err, ks[0], f1
+
+
+def _rotate_solve(Ya, a):
+    """Rows W1, W2 replaced by (I - a R)^-1 (w1, w2), R = [[0, -1], [1, 0]]: a 2x2 closed form."""
+    w1, w2 = Ya[W1], Ya[W2]
+    d = 1.0 / (1.0 + a * a)
+    return Ya.at[W1].set((w1 - a * w2) * d).at[W2].set((a * w1 + w2) * d)
+
+
+def _gyro(Ya, Om):
+    """f_I: (domega1, domega2) = (-Om omega2, Om omega1), other rows 0."""
+    z = jnp.zeros_like(Ya)
+    return z.at[W1].set(-Om * Ya[W2]).at[W2].set(Om * Ya[W1])
+
+
+def _step_additive(tab: Additive, f, Ya, t, h, J):
+    """IMEX step: the gyroscopic part of (omega1, omega2), frozen at the step start, is implicit.
+
+    f = f_E + f_I with f_I = (-Om omega2, Om omega1), Om = J Omega3(t_n): each implicit stage
+    is a closed-form 2x2 solve (a rotation-scaling). The split is exact for any frozen Om, so
+    the method keeps its order; the omega error is Shampine-filtered through (I - h gamma A)^-1.
+    """
+    Om = J * Ya[W3]
+    a = h * tab.gamma * Om
+    f0 = f(Ya, t)
+    fi = [_gyro(Ya, Om)]
+    fe = [f0 - fi[0]]
+    fs = [f0]
+    for ae, ai, c in zip(tab.ae, tab.ai, tab.c, strict=True):
+        z = _rotate_solve(_combine(_combine(Ya, h, ae, fe), h, ai, fi), a)
+        fz = f(z, t + c * h)
+        g = _gyro(z, Om)
+        fs.append(fz)
+        fi.append(g)
+        fe.append(fz - g)
+    y1 = _combine(Ya, h, tab.b, fs)
+    err = _rotate_solve(_combine(jnp.zeros_like(Ya), h, tab.e, fs), a)
+    return y1, err, f0, None
+
+
+def _stepper(method):
+    tab = TABLEAUS[method]
+    if isinstance(tab, Explicit):
+        return (lambda f, Ya, t, h, J: _step_explicit(tab, f, Ya, t, h)), tab.order
+    return (lambda f, Ya, t, h, J: _step_additive(tab, f, Ya, t, h, J)), tab.order
+
+
+def _hermite(y0, y1, f0, f1, h, s):
+    """Cubic Hermite interpolant at s in [0, 1] of the step (y0, f0) -> (y1, f1) of length h."""
+    s2, s3 = s * s, s * s * s
+    return (
+        (2 * s3 - 3 * s2 + 1) * y0
+        + (s3 - 2 * s2 + s) * h * f0
+        + (3 * s2 - 2 * s3) * y1
+        + (s3 - s2) * h * f1
+    )
+
+
+def initial_step(f, P, Y0, t0, t_span, cfg: Config):
+    """Hairer, Norsett & Wanner (1993), sec. II.4, vectorised over the columns."""
+    rows = norm_rows(cfg.has_gamma)
+    order = TABLEAUS[cfg.method].order
+    sc = cfg.atol + cfg.rtol * jnp.abs(Y0[rows])
+    f0 = f(P, Y0, t0)
+    d0 = jnp.sqrt(jnp.mean((Y0[rows] / sc) ** 2, axis=0))
+    d1 = jnp.sqrt(jnp.mean((f0[rows] / sc) ** 2, axis=0))
+    h0 = jnp.where((d0 < 1e-5) | (d1 < 1e-5), 1e-6, 0.01 * d0 / jnp.where(d1 > 0, d1, 1.0))
+    f1 = f(P, Y0 + h0 * f0, t0 + h0)
+    d2 = jnp.sqrt(jnp.mean(((f1 - f0)[rows] / sc) ** 2, axis=0)) / h0
+    dm = jnp.maximum(d1, d2)
+    h1 = jnp.where(dm <= 1e-15, jnp.maximum(1e-6, h0 * 1e-3), (0.01 / jnp.where(dm > 0, dm, 1.0)) ** (1.0 / order))
+    h = jnp.minimum(jnp.minimum(100 * h0, h1), t_span)
+    return jnp.where(jnp.isfinite(h) & (h > 0), h, 1e-6 * t_span)
+
+
+class _Metrics(NamedTuple):
+    top: jax.Array
+    t_top: jax.Array
+    max_range: jax.Array
+    turned: jax.Array
+    t_turn: jax.Array
+    far: jax.Array
+    closest: jax.Array
+    t_closest: jax.Array
+    cx: jax.Array
+    cy: jax.Array
+    cz: jax.Array
+
+
+def _metrics_init(Y0, t0):
+    z = jnp.zeros_like(Y0[U])
+    inf = jnp.full_like(z, jnp.inf)
+    return _Metrics(Y0[X], t0 + z, z, jnp.zeros(z.shape, bool), t0 + z, z, inf, t0 + z, Y0[X], Y0[Y], Y0[Z])
+
+
+def _metrics_update(m: _Metrics, accept, launch, Ya, Y1, t, h):
+    """Fold one accepted step [t, t + h] from Ya to Y1 into the running metrics."""
+    r0 = [Ya[i] - launch[j] for j, i in enumerate((X, Y, Z))]
+    r1 = [Y1[i] - launch[j] for j, i in enumerate((X, Y, Z))]
+    d0 = sum(a * a for a in r0)
+    d1 = sum(a * a for a in r1)
+    higher = accept & (Y1[X] > m.top)
+    top = jnp.where(higher, Y1[X], m.top)
+    t_top = jnp.where(higher, t + h, m.t_top)
+    max_range = jnp.where(accept, jnp.maximum(m.max_range, jnp.hypot(r1[1], r1[2])), m.max_range)
+    turn_now = accept & ~m.turned & (d1 < d0)
+    turned = m.turned | turn_now
+    t_turn = jnp.where(turn_now, t, m.t_turn)
+    far = jnp.where(turn_now, jnp.sqrt(d0), m.far)
+    dv = [b - a for a, b in zip(r0, r1, strict=True)]
+    dv2 = sum(a * a for a in dv)
+    s = jnp.clip(-sum(a * b for a, b in zip(r0, dv, strict=True)) / jnp.where(dv2 > 0, dv2, 1.0), 0.0, 1.0)
+    p = [a + s * b for a, b in zip(r0, dv, strict=True)]
+    dseg = jnp.sqrt(sum(a * a for a in p))
+    closer = accept & turned & (dseg < m.closest)
+    pick = lambda new, old: jnp.where(closer, new, old)
+    return _Metrics(
+        top,
+        t_top,
+        max_range,
+        turned,
+        t_turn,
+        far,
+        pick(dseg, m.closest),
+        pick(t + s * h, m.t_closest),
+        pick(p[0] + launch[0], m.cx),
+        pick(p[1] + launch[1], m.cy),
+        pick(p[2] + launch[2], m.cz),
+    )
+
+
+def _metrics_finish(m: _Metrics, launch, Ya, t):
+    """A flight that never turned: its end point stands for the turn and the closest return."""
+    d = jnp.sqrt(sum((Ya[i] - launch[j]) ** 2 for j, i in enumerate((X, Y, Z))))
+    keep = m.turned
+    pick = lambda old, new: jnp.where(keep, old, new)
+    return m._replace(
+        t_turn=pick(m.t_turn, t),
+        far=pick(m.far, d),
+        closest=pick(m.closest, d),
+        t_closest=pick(m.t_closest, t),
+        cx=pick(m.cx, Ya[X]),
+        cy=pick(m.cy, Ya[Y]),
+        cz=pick(m.cz, Ya[Z]),
+    )
+
+
+def solve_block(f, J_of, Pall, Y0all, dt0all, ts_all, t0, t1, cfg: Config):
+    """Fly every column of (Pall (NP, N), Y0all (NS, N)) with ``cfg.lanes`` lanes.
+
+    ``f(P, Y, t)`` is the derivative on rows; ``J_of(P)`` the inertia ratio row (for the IMEX
+    split). ``ts_all``: (N, n_save) save times per flight (ignored when ``cfg.n_save == 0``).
+    Returns a dict of output arrays with the flight axis last (states) or first (the rest).
+    """
+    step, order = _stepper(cfg.method)
+    rows = norm_rows(cfg.has_gamma)
+    ns = n_rows(cfg.has_gamma)
+    rtol, atol = cfg.rtol, cfg.atol
+    n = Y0all.shape[1]
+    lanes = min(cfg.lanes, n)
+    dtype = Y0all.dtype
+    n_save = cfg.n_save
+    zf = jnp.zeros(lanes, dtype)
+    zi = jnp.zeros(lanes, jnp.int32)
+    inf = jnp.asarray(jnp.inf, dtype)
+    out = dict(
+        Y=jnp.zeros((ns, n + 1), dtype),
+        t=jnp.zeros(n + 1, dtype),
+        status=jnp.zeros(n + 1, jnp.int32),
+        steps=jnp.zeros(n + 1, jnp.int32),
+    )
+    if n_save:
+        out["save"] = jnp.full((ns, n + 1, n_save), inf, dtype)
+    if cfg.metrics:
+        out["metrics"] = _Metrics(*(jnp.zeros(n + 1, a.dtype) for a in _metrics_init(Y0all[:, :1], t0 + zf[:1])))
+    carry = dict(
+        t=zf + t0,
+        h=dt0all[:lanes],
+        Y=Y0all[:, :lanes],
+        P=Pall[:, :lanes],
+        idx=jnp.arange(lanes, dtype=jnp.int32),
+        n_try=zi,
+        n_acc=zi,
+        n_bad=zi,
+        next=jnp.asarray(lanes, jnp.int32),
+        out=out,
+    )
+    if n_save:
+        carry["j"] = zi
+    if cfg.metrics:
+        carry["m"] = _metrics_init(Y0all[:, :lanes], t0 + zf)
+        carry["launch"] = Y0all[X : Z + 1, :lanes]
+
+    def next_save_time(idx, j):
+        g = jnp.clip(idx, 0, n - 1)
+        jj = jnp.clip(j, 0, n_save - 1)
+        return jnp.where((j < n_save) & (idx < n), ts_all[g, jj], inf)
+
+    def cond(c):
+        return jnp.any(c["idx"] < n)
+
+    def body(c):
+        active = c["idx"] < n
+        Ya, t, P = c["Y"], c["t"], c["P"]
+        fl = lambda Yx, tx: f(P, Yx, tx)
+        clip_saves = bool(n_save) and cfg.save == "clip"
+        t_target = jnp.minimum(t1, next_save_time(c["idx"], c["j"])) if clip_saves else t1 + zf
+        h_prop = c["h"]
+        hit = h_prop >= t_target - t
+        h = jnp.where(hit, t_target - t, h_prop)
+        Y1, err, f0, f1 = step(fl, Ya, t, h, J_of(P))
+        sc = atol + rtol * jnp.maximum(jnp.abs(Ya[rows]), jnp.abs(Y1[rows]))
+        e = jax.lax.stop_gradient(jnp.sqrt(jnp.mean((err[rows] / sc) ** 2, axis=0)))
+        finite = jnp.isfinite(e) & jnp.all(jnp.isfinite(Y1), axis=0)
+        ok = active & finite & (e <= 1.0)
+        if cfg.stop_at_ground:
+            x0, x1 = jax.lax.stop_gradient(Ya[X]), jax.lax.stop_gradient(Y1[X])
+            crossing = ok & (x1 < 0)
+            landed = crossing & (-x1 <= atol)
+            secant = crossing & ~landed
+        else:
+            landed = secant = jnp.zeros(lanes, bool)
+        accept = ok & ~secant
+        h_s = jax.lax.stop_gradient(h)
+        fac = jnp.clip(0.9 * jnp.where(e > 0, e, 1e-10) ** (-1.0 / order), 0.2, 10.0)
+        h_new = jnp.where(finite, h_s * fac, 0.25 * h_s)
+        if cfg.stop_at_ground:
+            h_new = jnp.where(secant, h_s * x0 / (x0 - x1), h_new)
+        h_new = jnp.where(accept, h_new, jnp.minimum(h_new, h_s))
+        if clip_saves:  # a step shortened to land on a save time does not shrink the next one
+            h_new = jnp.where(accept & hit & (t_target < t1), jnp.maximum(h_new, jax.lax.stop_gradient(h_prop)), h_new)
+        t_new = jnp.where(hit, t_target, t + h)
+        o = dict(c["out"])
+        new = dict(c)
+        if n_save:
+            j = c["j"]
+            need_f1 = cfg.save == "dense"
+            if need_f1 and f1 is None:
+                any_pending = jnp.any(accept & (next_save_time(c["idx"], j) <= t_new))
+                f1 = jax.lax.cond(any_pending, lambda: fl(Y1, t_new), lambda: jnp.zeros_like(Y1))
+            elif not need_f1:
+                f1 = f0  # unused: clip mode saves at step ends, where the Hermite weight of f1 is 0
+            h_safe = jnp.where(h > 0, h, 1.0)
+
+            def pend(jj):
+                return accept & (next_save_time(c["idx"], jj) <= t_new)
+
+            def s_cond(sc_):
+                return jnp.any(pend(sc_[0]))
+
+            def s_body(sc_):
+                jj, buf = sc_
+                p = pend(jj)
+                ts_j = next_save_time(c["idx"], jj)
+                s = jnp.where(h > 0, jnp.clip((ts_j - t) / h_safe, 0.0, 1.0), 1.0)
+                yv = _hermite(Ya, Y1, f0, f1, h, s)
+                slot = jnp.where(p, c["idx"], n)
+                buf = buf.at[:, slot, jnp.clip(jj, 0, n_save - 1)].set(yv)
+                return jj + p, buf
+
+            j, o["save"] = jax.lax.while_loop(s_cond, s_body, (j, o["save"]))
+        if cfg.metrics:
+            new["m"] = _metrics_update(c["m"], accept, c["launch"], Ya, Y1, t, h)
+        t = jnp.where(accept, t_new, t)
+        Ya = jnp.where(accept, Y1, Ya)
+        n_try = c["n_try"] + active
+        n_acc = c["n_acc"] + accept
+        n_bad = c["n_bad"] + (active & ~finite)
+        done = accept & hit & (t_target >= t1)
+        stalled = accept & (Ya[U] < cfg.u_min)
+        failed = n_bad > _MAX_NONFINITE
+        maxed = n_try >= cfg.max_steps
+        status = jnp.full(lanes, COMPLETED, jnp.int32)
+        status = jnp.where(stalled, STALLED, status)
+        status = jnp.where(landed, GROUND, status)
+        status = jnp.where(maxed & ~(done | landed | stalled), MAX_STEPS, status)
+        status = jnp.where(failed, FAILED, status)
+        finished = active & (done | landed | stalled | failed | maxed)
+        slot = jnp.where(finished, c["idx"], n)
+        o["Y"] = o["Y"].at[:, slot].set(Ya)
+        o["t"] = o["t"].at[slot].set(t)
+        o["status"] = o["status"].at[slot].set(status)
+        o["steps"] = o["steps"].at[slot].set(n_acc)
+        if cfg.metrics:
+            fin = _metrics_finish(new["m"], c["launch"], Ya, t)
+            o["metrics"] = _Metrics(*(buf.at[slot].set(v) for buf, v in zip(o["metrics"], fin, strict=True)))
+        # refill the finished lanes with the next pending flights
+        new_idx = c["next"] + jnp.cumsum(finished.astype(jnp.int32)) - 1
+        take = finished & (new_idx < n)
+        g = jnp.clip(new_idx, 0, n - 1)
+        Y0g = Y0all[:, g]
+        new.update(
+            t=jnp.where(take, t0, t),
+            h=jnp.where(take, dt0all[g], h_new),
+            Y=jnp.where(take, Y0g, Ya),
+            P=jnp.where(take, Pall[:, g], P),
+            idx=jnp.where(finished, jnp.where(take, new_idx, n), c["idx"]),
+            n_try=jnp.where(take, 0, n_try),
+            n_acc=jnp.where(take, 0, n_acc),
+            n_bad=jnp.where(take, 0, n_bad),
+            next=c["next"] + jnp.sum(finished, dtype=jnp.int32),
+            out=o,
+        )
+        if n_save:
+            new["j"] = jnp.where(take, 0, j)
+        if cfg.metrics:
+            fresh = _metrics_init(Y0g, t0 + zf)
+            new["m"] = _Metrics(*(jnp.where(take, a, b) for a, b in zip(fresh, new["m"], strict=True)))
+            new["launch"] = jnp.where(take, Y0g[X : Z + 1], c["launch"])
+        return new
+
+    c = jax.lax.while_loop(cond, body, carry)
+    o = c["out"]
+    res = dict(Y=o["Y"][:, :n], t=o["t"][:n], status=o["status"][:n], steps=o["steps"][:n])
+    if n_save:
+        res["save"] = o["save"][:, :n]
+    if cfg.metrics:
+        res["metrics"] = _Metrics(*(a[:n] for a in o["metrics"]))
+    if cfg.stop_at_ground:
+        # One Newton step onto X1 = 0 along f: moves the point by at most ~atol, and its
+        # tangent is the implicit-function derivative of the landing point.
+        ground = res["status"] == GROUND
+        F = f(Pall, res["Y"], res["t"])
+        dtau = jnp.where(ground, -res["Y"][X] / jnp.where(ground, F[X], 1.0), 0.0)
+        res["Y"] = jnp.where(ground, res["Y"] + dtau * F, res["Y"])  # other lanes untouched
+        res["t"] = res["t"] + dtau
+    return res
