@@ -28,7 +28,7 @@ import numpy as np
 
 from ._checks import check_field, is_concrete
 from ._engine import METHODS, Config, solve
-from ._engine._layout import G, QW, QX, QY, QZ, U, W1, W2, W3, X, Y, Z
+from ._engine._layout import QW, QX, QY, QZ, W1, W2, W3, G, U, X, Y, Z
 from ._metrics import FlightMetrics
 from ._params import Params
 from ._simulate import Trajectory, check_span
@@ -63,7 +63,8 @@ def batch_size(who: str, params: Params, state0: State, extra: dict | None = Non
         raise ValueError(f"{who}: fields may have at most one leading batch axis, got {bad}")
     sizes = {v[0] for v in shapes.values() if v}
     if len(sizes) > 1:
-        raise ValueError(f"{who}: batched fields disagree on the batch size: { {k: v for k, v in shapes.items() if v} }")
+        batched = {k: v for k, v in shapes.items() if v}
+        raise ValueError(f"{who}: batched fields disagree on the batch size: {batched}")
     return (sizes.pop(), True) if sizes else (1, False)
 
 
@@ -258,8 +259,11 @@ def _trajectory(res, ts, n, batched, has_gamma, cfg) -> Trajectory:
         save_ts = jnp.broadcast_to(jnp.asarray(ts, tf.dtype), (n, cfg.n_save))
     else:
         saved = jax.tree_util.tree_map(lambda a: a[:, None], final)
-        saved = State(**{f: getattr(saved, f) for f in State.fields() if f != "q"}, q=final.q[:, None, :],
-                      gamma=None if final.gamma is None else final.gamma[:, None])
+        saved = State(
+            **{f: getattr(saved, f) for f in State.fields() if f != "q"},
+            q=final.q[:, None, :],
+            gamma=None if final.gamma is None else final.gamma[:, None],
+        )
         save_ts = tf[:, None]
     metrics = None
     if cfg.metrics:

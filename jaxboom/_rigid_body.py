@@ -77,9 +77,7 @@ def omega3(params: Params, u, phi, omega2, f_xi, p1) -> Array:
     return (omega2 * jnp.sin(phi) + (params.k * p1 - f_xi) / u) / jnp.cos(phi)
 
 
-def rigid_body_rates(
-    params: Params, u, c, s, w1, w2, W3, qw, qx, qy, qz, loads: Loads, wind=(0.0, 0.0, 0.0)
-) -> Rates:
+def rigid_body_rates(params: Params, u, c, s, w1, w2, W3, qw, qx, qy, qz, loads: Loads, wind=(0.0, 0.0, 0.0)) -> Rates:
     """The rigid-body equations of the module docstring, elementwise, with c = cos phi, s = sin phi.
 
     The quaternion (qw, qx, qy, qz) need not be unit (R(q) is normalised). Every argument

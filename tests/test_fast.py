@@ -17,7 +17,6 @@ from hypothesis import strategies as st
 import jaxboom as jb
 from jaxboom import Status, simulate_fast
 from jaxboom import _engine as E
-from jaxboom import _fused as F
 from jaxboom._engine import _layout as L
 from jaxboom._engine import _loop, _tableaus
 

@@ -91,9 +91,7 @@ def _sharded(block, P, Y0, dt0s, tsa, cfg: Config):
         from ._loop import _Metrics
 
         out_specs["metrics"] = _Metrics(*([vec] * len(_Metrics._fields)))
-    fn = jax.shard_map(
-        block, mesh=mesh, in_specs=(col, col, vec, vec), out_specs=out_specs, check_vma=False
-    )
+    fn = jax.shard_map(block, mesh=mesh, in_specs=(col, col, vec, vec), out_specs=out_specs, check_vma=False)
     res = fn(P, Y0, dt0s, tsa)
     return _trim(res, n)
 
@@ -108,4 +106,3 @@ def _trim(res, n):
         else:
             out[k] = v[:n]
     return out
-

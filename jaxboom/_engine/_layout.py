@@ -98,9 +98,7 @@ def derivative(model, has_gamma: bool):
             params, wind = params_of(P)
             extra = (Y[G],) if has_gamma else ()
             L = model.loads(params, Y[U], Y[PHI], Y[W1], Y[W2], Y[W3], *extra)
-            r = rigid_body_rates(
-                params, Y[U], Y[COS], Y[SIN], Y[W1], Y[W2], Y[W3], Y[QW], Y[QX], Y[QY], Y[QZ], L, wind
-            )
+            r = rigid_body_rates(params, Y[U], Y[COS], Y[SIN], Y[W1], Y[W2], Y[W3], Y[QW], Y[QX], Y[QY], Y[QZ], L, wind)
             rows = [r.du, r.dphi, -Y[SIN] * r.dphi, Y[COS] * r.dphi, r.domega1, r.domega2, r.dOmega3]
             rows += [r.dX1, r.dY1, r.dZ1, r.dqw, r.dqx, r.dqy, r.dqz]
             if has_gamma:

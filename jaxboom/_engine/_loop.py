@@ -31,7 +31,7 @@ from typing import NamedTuple
 import jax
 import jax.numpy as jnp
 
-from ._layout import U, W1, W2, W3, X, Y, Z, n_rows, norm_rows
+from ._layout import W1, W2, W3, U, X, Y, Z, n_rows, norm_rows
 from ._tableaus import TABLEAUS, Additive, Explicit
 
 __all__ = ["Config", "solve_block", "initial_step"]
@@ -128,12 +128,7 @@ def _stepper(method):
 def _hermite(y0, y1, f0, f1, h, s):
     """Cubic Hermite interpolant at s in [0, 1] of the step (y0, f0) -> (y1, f1) of length h."""
     s2, s3 = s * s, s * s * s
-    return (
-        (2 * s3 - 3 * s2 + 1) * y0
-        + (s3 - 2 * s2 + s) * h * f0
-        + (3 * s2 - 2 * s3) * y1
-        + (s3 - s2) * h * f1
-    )
+    return (2 * s3 - 3 * s2 + 1) * y0 + (s3 - 2 * s2 + s) * h * f0 + (3 * s2 - 2 * s3) * y1 + (s3 - s2) * h * f1
 
 
 def initial_step(f, P, Y0, t0, t_span, cfg: Config):

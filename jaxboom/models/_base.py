@@ -35,7 +35,8 @@ class LoadsModel(eqx.Module):
         extra = ()
         if self.needs_gamma:
             if state.gamma is None:
-                raise ValueError(f"{type(self).__name__} needs the blade angle: give State.gamma (simulate starts it at 0)")
+                name = type(self).__name__
+                raise ValueError(f"{name} needs the blade angle: give State.gamma (simulate starts it at 0)")
             extra = (state.gamma,)
         L = self.loads(params, state.u, state.phi, state.omega1, state.omega2, state.Omega3, *extra)
         return rigid_body_rhs(params, state, L)
