@@ -100,6 +100,9 @@ def _key(t1, ts, kwargs):
     return tuple(items)
 
 
+ENGINES = ("fused", "diffrax")
+
+
 def simulate_batch(
     params: Params,
     state0: State,
@@ -107,55 +110,80 @@ def simulate_batch(
     *,
     ts=None,
     model="averaged",
-    chunk_size: int = 1024,
+    engine: str = "fused",
+    chunk_size: int | None = None,
     devices: int | None = None,
     progress: bool = False,
     on_chunk=None,
-    **simulate_kwargs,
+    **kwargs,
 ) -> Trajectory:
     """Fly a batch of boomerangs: any field of ``params`` and ``state0`` may carry a leading axis.
 
     Unbatched fields broadcast. The batch is cut into chunks of ``chunk_size`` (the last one
-    padded), each flown by one compiled ``jax.vmap(simulate)``; the compilation is reused for
-    every chunk and every later call with the same settings. With several local JAX devices
-    (GPUs, or CPU cores exposed with ``XLA_FLAGS=--xla_force_host_platform_device_count=N``
-    set before JAX starts) each chunk is sharded over ``devices`` of them (default: all; the
-    chunk size is rounded up to a multiple). Memory stays bounded by the chunk whatever the
-    batch size, apart from the returned trajectories themselves.
+    padded), all flown by one compilation, reused for every chunk and every later call with
+    the same settings. Memory stays bounded by the chunk whatever the batch size, apart from
+    the returned trajectories themselves.
+
+    - ``engine="fused"`` (default): :func:`jaxboom.simulate_fast`, the fused lane-refill
+      solvers (KenCarp4 IMEX by default). ``kwargs`` go to it (``method``, ``rtol``, ``atol``,
+      ``lanes``, ``max_steps``, ``stop_at_ground``, ``u_min``, ``wind``, ``save``, ``metrics``,
+      ``t0``, ``dt0``). ``devices`` local devices each run their own loop (default: all).
+      Default chunk: 16384 flights.
+    - ``engine="diffrax"``: the reference path, a compiled ``jax.vmap(simulate)`` per chunk,
+      sharded over ``devices``; ``kwargs`` go to :func:`jaxboom.simulate`. Default chunk: 1024.
+
+    The tolerances default to :func:`jaxboom.simulate`'s (rtol 1e-8, atol 1e-10) on both
+    engines. With several local JAX devices (CPU cores exposed with
+    ``XLA_FLAGS=--xla_force_host_platform_device_count=N`` set before JAX starts) the chunk
+    size is rounded up to a multiple of ``devices``.
 
     A failing lane never spoils the others: each has its own :class:`Status`. ``on_chunk``,
     if given, is called as ``on_chunk(start, stop, traj_chunk)`` after each chunk (host
-    arrays), e.g. to write results incrementally. Keyword arguments go to :func:`simulate`.
-    Returns the batched :class:`Trajectory` (leaves with a leading axis B, as numpy arrays).
+    arrays), e.g. to write results incrementally.
+
+    Returns:
+        the batched :class:`Trajectory`, leaves with a leading axis B, as numpy arrays.
+
+    Raises:
+        TypeError: ``params``/``state0`` of the wrong type.
+        ValueError: an unknown engine, a bad chunk size or device count, inconsistent batch
+            sizes, or any input :func:`jaxboom.simulate` or :func:`jaxboom.simulate_fast`
+            rejects (every row is checked before the first chunk flies).
+
+    Example:
+        >>> import jax.numpy as jnp, jaxboom as jb
+        >>> p = jb.Params.paper().replace(cy1=jnp.linspace(4.5, 5.5, 8))
+        >>> batch = jb.simulate_batch(p, jb.State.paper(), 200.0, rtol=1e-6, atol=1e-9)
+        >>> batch.final.u.shape
+        (8,)
     """
     if not isinstance(params, Params) or not isinstance(state0, State):
         raise TypeError("simulate_batch takes a jaxboom.Params and a jaxboom.State")
-    if not (isinstance(chunk_size, int) and chunk_size >= 1):
+    if engine not in ENGINES:
+        raise ValueError(f"simulate_batch: engine must be one of {ENGINES}, got {engine!r}")
+    if chunk_size is None:
+        chunk_size = 16384 if engine == "fused" else 1024
+    if isinstance(chunk_size, bool) or not (isinstance(chunk_size, int) and chunk_size >= 1):
         raise ValueError(f"simulate_batch: chunk_size must be a positive integer, got {chunk_size!r}")
     n = batch_size_of(params, state0)
-    n_dev = len(jax.devices()) if devices is None else int(devices)
-    if not 1 <= n_dev <= len(jax.devices()):
-        raise ValueError(f"simulate_batch: devices must be in [1, {len(jax.devices())}], got {devices}")
+    n_dev = len(jax.devices()) if devices is None else devices
+    if isinstance(n_dev, bool) or not (isinstance(n_dev, int) and 1 <= n_dev <= len(jax.devices())):
+        raise ValueError(f"simulate_batch: devices must be an integer in [1, {len(jax.devices())}], got {devices!r}")
     chunk = min(chunk_size, n)
     chunk = int(math.ceil(chunk / n_dev) * n_dev)
-    # validate the first row eagerly so bad input fails before any compile
-    p0, s0 = broadcast_batch(params, state0, 0, n, 1)
-    validate_flight(
-        jax.tree_util.tree_map(lambda x: x[0], p0),
-        jax.tree_util.tree_map(lambda x: x[0], s0),
-        t1,
-        ts=ts,
-        model=model,
-        **simulate_kwargs,
-    )
-    key = _key(t1, ts, dict(model=model, **simulate_kwargs))
-    try:
-        hash(key)
-    except TypeError:  # e.g. a model holding arrays (a TabulatedPolar law): compile without the cache
-        fn, sharding = _compiled.__wrapped__(key, n_dev)
+    kwargs.setdefault("rtol", 1e-8)
+    kwargs.setdefault("atol", 1e-10)
+    wind = kwargs.pop("wind", None)
+    if wind is not None:
+        w = np.asarray(wind, dtype=float)
+        if w.shape not in ((3,), (n, 3)) or not np.all(np.isfinite(w)):
+            raise ValueError(f"simulate_batch: wind must be 3 finite numbers or shape ({n}, 3), got shape {w.shape}")
+    # every row is validated before anything compiles or flies
+    state0.validate()
+    if engine == "fused":
+        fly = _fused_chunks(params, state0, t1, ts, model, n, chunk, n_dev, wind, kwargs)
     else:
-        fn, sharding = _compiled(key, n_dev)
-    starts = range(0, n, chunk)
+        fly = _diffrax_chunks(params, state0, t1, ts, model, n, chunk, n_dev, wind, kwargs)
     bar = None
     if progress:
         from tqdm.auto import tqdm
@@ -163,12 +191,9 @@ def simulate_batch(
         bar = tqdm(total=n, unit="throw", desc="simulate_batch")
     pieces = []
     t0 = time.perf_counter()
-    for start in starts:
+    for start in range(0, n, chunk):
         stop = min(start + chunk, n)
-        P, S = broadcast_batch(params, state0, start, stop, chunk)
-        if sharding is not None:
-            P, S = jax.device_put((P, S), sharding)
-        out = jax.device_get(fn(P, S))
+        out = jax.device_get(fly(start, stop))
         out = jax.tree_util.tree_map(lambda x, m=stop - start: np.asarray(x)[:m], out)
         if on_chunk is not None:
             on_chunk(start, stop, out)
@@ -179,3 +204,83 @@ def simulate_batch(
     if bar is not None:
         bar.close()
     return jax.tree_util.tree_map(lambda *xs: np.concatenate(xs, axis=0), *pieces)
+
+
+def _wind_rows(wind, start, stop, size):
+    if wind is None or np.ndim(wind) == 1:
+        return wind
+    idx = np.minimum(np.arange(start, start + size), stop - 1)
+    return np.asarray(wind)[idx]
+
+
+def _fused_chunks(params, state0, t1, ts, model, n, chunk, n_dev, wind, kwargs):
+    from ._fused import simulate_fast
+
+    kwargs = dict(kwargs)
+    kwargs.setdefault("devices", n_dev)
+    # validate every row once, with the real batch (before any chunk flies)
+    P_all, S_all = broadcast_batch(params, state0, 0, n, n)
+    from ._fused import _check, batch_size, check_ts, check_wind
+
+    _check(
+        P_all,
+        S_all,
+        t1,
+        kwargs.get("t0", 0.0),
+        kwargs.get("method", "kencarp4"),
+        kwargs["rtol"],
+        kwargs["atol"],
+        kwargs.get("lanes", 512),
+        kwargs["devices"],
+        kwargs.get("max_steps", 200_000),
+        model,
+        kwargs.get("save", "clip"),
+        kwargs.get("u_min", 1e-2),
+    )
+    batch_size("simulate_batch", P_all, S_all)
+    check_wind("simulate_batch", wind, n)
+    if ts is not None:
+        check_ts("simulate_batch", ts, kwargs.get("t0", 0.0), t1, n, allow_per_flight=False)
+    if kwargs.get("stop_at_ground", True) and np.any(np.asarray(S_all.X1) <= 0):
+        raise ValueError("State.X1 must be > 0 when stop_at_ground=True (launch height)")
+
+    def fly(start, stop):
+        P, S = broadcast_batch(params, state0, start, stop, chunk)
+        P = jax.tree_util.tree_map(jnp.asarray, P)
+        S = jax.tree_util.tree_map(jnp.asarray, S)
+        w = _wind_rows(wind, start, stop, chunk)
+        tr = simulate_fast(P, S, t1, ts=ts, model=model, wind=w, **kwargs)
+        return tr
+
+    return fly
+
+
+def _diffrax_chunks(params, state0, t1, ts, model, n, chunk, n_dev, wind, kwargs):
+    if wind is not None and np.ndim(wind) != 1:
+        raise ValueError("simulate_batch: engine='diffrax' takes one wind (3,) for the whole batch")
+    p0, s0 = broadcast_batch(params, state0, 0, n, 1)
+    validate_flight(
+        jax.tree_util.tree_map(lambda x: x[0], p0),
+        jax.tree_util.tree_map(lambda x: x[0], s0),
+        t1,
+        ts=ts,
+        model=model,
+        **kwargs,
+    )
+    if wind is not None:
+        kwargs = dict(kwargs, wind=tuple(float(v) for v in np.asarray(wind)))
+    key = _key(t1, ts, dict(model=model, **kwargs))
+    try:
+        hash(key)
+    except TypeError:  # e.g. a model holding arrays (a TabulatedPolar law): compile without the cache
+        fn, sharding = _compiled.__wrapped__(key, n_dev)
+    else:
+        fn, sharding = _compiled(key, n_dev)
+
+    def fly(start, stop):
+        P, S = broadcast_batch(params, state0, start, stop, chunk)
+        if sharding is not None:
+            P, S = jax.device_put((P, S), sharding)
+        return fn(P, S)
+
+    return fly

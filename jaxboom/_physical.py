@@ -132,6 +132,9 @@ def state_from_throw(
     the model's wings lift along +zeta only (a right-handed boomerang); a right-handed
     boomerang thrown that way crashes. Left-handed boomerangs are not modelled. The paper's launch is layover 30 deg,
     elevation 0, direction 0 (theta = pi/6).
+
+    Every numeric argument may be an array (they broadcast): the result is then a batched
+    :class:`~jaxboom.State`, as a sweep of throws needs.
     """
     V0 = speed if V0 is None else V0
     for name, v in (("speed", speed), ("spin", spin), ("radius", radius), ("V0", V0)):
@@ -140,52 +143,66 @@ def state_from_throw(
     check_field("from_throw", "layover", layover, lo=-90.0, hi=90.0, lo_open=False)
     check_field("from_throw", "elevation", elevation, lo=-90.0, hi=90.0, lo_open=True, hi_open=True)
     check_field("from_throw", "direction", direction)
-    lay, el, az = (math.radians(a) for a in (layover, elevation, direction))
+    speed, spin, radius, V0, layover, elevation, direction, release_height = np.broadcast_arrays(
+        *(np.asarray(a, dtype=float) for a in (speed, spin, radius, V0, layover, elevation, direction, release_height))
+    )
+    lay, el, az = (np.radians(a)[..., None] for a in (layover, elevation, direction))
     # The semi-body frame from the two vectors that define it: zeta (disc axis) and the velocity.
     up, fwd, left = np.eye(3)
     side = -left if left_handed else left
-    zeta = math.cos(lay) * side + math.sin(lay) * up
-    v = math.cos(el) * fwd + math.sin(el) * up
-    Rdir = np.array([[1, 0, 0], [0, math.cos(az), -math.sin(az)], [0, math.sin(az), math.cos(az)]])
-    zeta, v = Rdir @ zeta, Rdir @ v
-    sphi = float(v @ zeta)
-    eta = v - sphi * zeta
-    eta /= np.linalg.norm(eta)
+    zeta = np.cos(lay) * side + np.sin(lay) * up
+    v = np.cos(el) * fwd + np.sin(el) * up
+    ca, sa = np.cos(az[..., 0]), np.sin(az[..., 0])
+
+    def turn(a):  # rotation by the azimuth about the vertical X axis
+        return np.stack([a[..., 0], ca * a[..., 1] - sa * a[..., 2], sa * a[..., 1] + ca * a[..., 2]], axis=-1)
+
+    zeta, v = turn(zeta), turn(v)
+    sphi = np.sum(v * zeta, axis=-1)
+    eta = v - sphi[..., None] * zeta
+    eta /= np.linalg.norm(eta, axis=-1, keepdims=True)
     xi = np.cross(eta, zeta)
-    R = np.stack([xi, eta, zeta], axis=1)  # columns: semi-body axes in fixed components
+    R = np.stack([xi, eta, zeta], axis=-1)  # columns: semi-body axes in fixed components
     q = _quat_from_matrix(R)
     from ._state import State
 
     return State(
-        u=speed / V0,
-        phi=math.asin(max(-1.0, min(1.0, sphi))),
-        omega1=0.0,
-        omega2=0.0,
-        Omega3=2 * math.pi * spin * radius / V0,
-        X1=release_height / radius,
-        Y1=0.0,
-        Z1=0.0,
+        u=jnp.asarray(speed / V0),
+        phi=jnp.asarray(np.arcsin(np.clip(sphi, -1.0, 1.0))),
+        omega1=jnp.zeros_like(jnp.asarray(speed)),
+        omega2=jnp.zeros_like(jnp.asarray(speed)),
+        Omega3=jnp.asarray(2 * math.pi * spin * radius / V0),
+        X1=jnp.asarray(release_height / radius),
+        Y1=jnp.zeros_like(jnp.asarray(speed)),
+        Z1=jnp.zeros_like(jnp.asarray(speed)),
         q=jnp.asarray(q),
     ).validate()
 
 
 def _quat_from_matrix(R: np.ndarray) -> np.ndarray:
-    """Unit quaternion (w, x, y, z) of a rotation matrix (Shepperd's method)."""
-    t = np.trace(R)
-    if t > 0:
-        s = 2 * math.sqrt(1 + t)
-        q = [0.25 * s, (R[2, 1] - R[1, 2]) / s, (R[0, 2] - R[2, 0]) / s, (R[1, 0] - R[0, 1]) / s]
-    elif R[0, 0] > R[1, 1] and R[0, 0] > R[2, 2]:
-        s = 2 * math.sqrt(1 + R[0, 0] - R[1, 1] - R[2, 2])
-        q = [(R[2, 1] - R[1, 2]) / s, 0.25 * s, (R[0, 1] + R[1, 0]) / s, (R[0, 2] + R[2, 0]) / s]
-    elif R[1, 1] > R[2, 2]:
-        s = 2 * math.sqrt(1 + R[1, 1] - R[0, 0] - R[2, 2])
-        q = [(R[0, 2] - R[2, 0]) / s, (R[0, 1] + R[1, 0]) / s, 0.25 * s, (R[1, 2] + R[2, 1]) / s]
-    else:
-        s = 2 * math.sqrt(1 + R[2, 2] - R[0, 0] - R[1, 1])
-        q = [(R[1, 0] - R[0, 1]) / s, (R[0, 2] + R[2, 0]) / s, (R[1, 2] + R[2, 1]) / s, 0.25 * s]
-    q = np.asarray(q)
-    return q / np.linalg.norm(q)
+    """Unit quaternions (..., 4) (w, x, y, z) of rotation matrices (..., 3, 3) (Shepperd's method).
+
+    Each matrix uses the best-conditioned of the four formulas (the largest of the trace and
+    the diagonal entries).
+    """
+    R = np.asarray(R, dtype=float)
+    t = np.trace(R, axis1=-2, axis2=-1)
+    d0, d1, d2 = R[..., 0, 0], R[..., 1, 1], R[..., 2, 2]
+    r = lambda i, j: R[..., i, j]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        s = 2 * np.sqrt(np.maximum(1 + t, 0))
+        qa = np.stack([0.25 * s, (r(2, 1) - r(1, 2)) / s, (r(0, 2) - r(2, 0)) / s, (r(1, 0) - r(0, 1)) / s], -1)
+        s = 2 * np.sqrt(np.maximum(1 + d0 - d1 - d2, 0))
+        qb = np.stack([(r(2, 1) - r(1, 2)) / s, 0.25 * s, (r(0, 1) + r(1, 0)) / s, (r(0, 2) + r(2, 0)) / s], -1)
+        s = 2 * np.sqrt(np.maximum(1 + d1 - d0 - d2, 0))
+        qc = np.stack([(r(0, 2) - r(2, 0)) / s, (r(0, 1) + r(1, 0)) / s, 0.25 * s, (r(1, 2) + r(2, 1)) / s], -1)
+        s = 2 * np.sqrt(np.maximum(1 + d2 - d0 - d1, 0))
+        qd = np.stack([(r(1, 0) - r(0, 1)) / s, (r(0, 2) + r(2, 0)) / s, (r(1, 2) + r(2, 1)) / s, 0.25 * s], -1)
+    case_a = (t > 0)[..., None]
+    case_b = ((d0 > d1) & (d0 > d2))[..., None]
+    case_c = (d1 > d2)[..., None]
+    q = np.where(case_a, qa, np.where(case_b, qb, np.where(case_c, qc, qd)))
+    return q / np.linalg.norm(q, axis=-1, keepdims=True)
 
 
 def trajectory_si(traj, *, l: float, V0: float) -> dict:

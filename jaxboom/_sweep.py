@@ -6,11 +6,14 @@ A spec (a dict, or a TOML file for the CLI)::
     seed = 0
     model = "averaged"       # any model name of jaxboom.simulate
     t1 = 1000.0              # horizon (dimensionless tau)
+    engine = "fused"         # "fused" (jaxboom.simulate_fast, the default) or "diffrax" (the reference)
+    method = "kencarp4"      # fused engine: "kencarp4" or "dopri5"
     rtol = 1e-6
     atol = 1e-9
-    n_save = 201             # saved samples per flight, for the metrics
+    max_steps = 200000
+    n_save = 201             # engine = "diffrax" only: saved samples per flight, for the metrics
     catch_radius = 5.0       # "came back" if the closest return is within this (units of l)
-    chunk_size = 1024
+    chunk_size = 8192
     x64 = true               # float64 for the flights (a context: the caller's JAX config is untouched)
 
     [params]                 # any jaxboom.Params field; unspecified fields: Params.paper()
@@ -24,18 +27,40 @@ A spec (a dict, or a TOML file for the CLI)::
     Omega3 = {dist = "grid", values = [1.3, 1.5, 1.7]}
     theta  = {dist = "uniform", low = 0.3, high = 0.7}
 
+**Real throws.** With ``preset = "tri_long"`` (any :func:`jaxboom.preset` name) the spec
+samples throws of that boomerang in SI units instead of ``[params]`` and ``[state]``::
+
+    preset = "tri_long"
+    n = 10000
+    t1 = 10.0                # seconds
+    catch_radius = 2.0       # metres (default 2 m with a preset)
+
+    [throw]                  # speed (m/s), spin (rev/s), layover, elevation, direction (deg),
+                             # release_height (m); unspecified: the preset's throw
+    speed   = {dist = "uniform", low = 21.5, high = 25.5}
+    spin    = {dist = "uniform", low = 11.7, high = 13.7}
+    layover = {dist = "uniform", low = 10.0, high = 25.0}
+
+The boomerang flies its preset model (``Preset.model()``) with the length and speed scales
+of the preset (l = tip radius, V0 = the preset's throw speed), and the table is in metres and
+seconds (columns ending ``_m``, ``_s``, ``_mps``, ``_rps``).
+
 Distributions: ``fixed`` (value), ``normal`` (mean and std or rel_std), ``uniform`` (low,
 high), ``loguniform`` (low > 0, high), ``grid`` (values: the sweep covers the Cartesian
 product of all grid fields, with ``n`` random draws at each grid point). Each field draws from
 its own stream ``numpy.random.default_rng([seed, i])``, so the samples are reproducible.
 
-Per throw, computed on the device inside the compiled chunk function: the final state,
-``landed``/``t_land``/``land_Y1``/``land_Z1`` (ground impact; NaN when ``landed`` is false),
-``max_height``, ``max_range`` (largest horizontal distance from the launch point, over the
-saved samples and the end point),
-``t_turn``, ``closest_distance``/``t_closest`` (closest approach to the launch point after the
-turn-around, :func:`jaxboom.flight_summary`), ``returned`` (closest_distance <= catch_radius),
-``status`` and ``t_end``.
+Per throw: the final state, ``landed``/``t_land``/``land_Y1``/``land_Z1`` (ground impact;
+NaN when ``landed`` is false), ``max_height``, ``max_range`` (largest horizontal distance
+from the launch point), ``t_turn``, ``far_distance``, ``closest_distance``/``t_closest``
+(closest approach to the launch point after the turn-around), ``returned``
+(closest_distance <= catch_radius), ``status``, ``t_end`` and ``n_steps``. With the fused
+engine these are accumulated during the flight (:class:`jaxboom.FlightMetrics`), so no
+trajectory is stored; with ``engine = "diffrax"`` they come from ``n_save`` saved samples
+(:func:`jaxboom.flight_summary`).
+
+Every sampled row is validated before the first chunk flies, so a draw outside a field's
+range fails at once, with nothing written.
 
 Output folder: ``chunks/chunk_000000.parquet`` ... written one by one as chunks finish (a
 killed sweep keeps them; rerunning the same spec skips them), then ``sweep.parquet`` and
@@ -53,15 +78,48 @@ import math
 import os
 import pathlib
 import time
+import types
 
 import numpy as np
 
-__all__ = ["sweep", "load_spec", "sample_inputs", "validate_spec"]
+__all__ = ["sweep", "load_spec", "sample_inputs", "validate_spec", "check_samples"]
 
 STATE_FIELDS = ("u", "phi", "omega1", "omega2", "Omega3", "X1", "Y1", "Z1", "theta", "sigma", "psi")
-_TOP = {"n", "seed", "model", "t1", "rtol", "atol", "n_save", "catch_radius", "chunk_size", "x64", "params", "state"}
+THROW_FIELDS = ("speed", "spin", "layover", "elevation", "direction", "release_height")
+_TOP = {
+    "n",
+    "seed",
+    "model",
+    "t1",
+    "rtol",
+    "atol",
+    "n_save",
+    "catch_radius",
+    "chunk_size",
+    "x64",
+    "params",
+    "state",
+    "engine",
+    "method",
+    "max_steps",
+    "lanes",
+    "preset",
+    "throw",
+}
 _DEFAULTS = dict(
-    n=1, seed=0, model="averaged", rtol=1e-6, atol=1e-9, n_save=201, catch_radius=5.0, chunk_size=1024, x64=True
+    n=1,
+    seed=0,
+    model="averaged",
+    rtol=1e-6,
+    atol=1e-9,
+    n_save=201,
+    chunk_size=8192,
+    x64=True,
+    engine="fused",
+    method="kencarp4",
+    max_steps=200_000,
+    lanes=512,
+    preset=None,
 )
 _DISTS = {
     "fixed": {"value"},
@@ -135,17 +193,36 @@ def validate_spec(spec: dict) -> dict:
     unknown = set(spec) - _TOP
     if unknown:
         raise ValueError(f"sweep: unknown spec keys {sorted(unknown)}; allowed {sorted(_TOP)}")
-    out = dict(_DEFAULTS) | {k: v for k, v in spec.items() if k not in ("params", "state")}
+    out = dict(_DEFAULTS) | {k: v for k, v in spec.items() if k not in ("params", "state", "throw")}
     if "t1" not in spec:
         raise ValueError("sweep: the spec needs a horizon 't1'")
-    for key in ("n", "seed", "n_save", "chunk_size"):
+    preset_name = out["preset"]
+    if preset_name is not None:
+        from ._presets import PRESETS
+
+        if preset_name not in PRESETS:
+            raise ValueError(f"sweep: preset must be one of {sorted(PRESETS)}, got {preset_name!r}")
+        if spec.get("params") or spec.get("state") or "model" in spec:
+            raise ValueError("sweep: a spec with a preset samples [throw] only (no [params], [state] or model)")
+        out.setdefault("catch_radius", 2.0)
+    elif spec.get("throw"):
+        raise ValueError('sweep: [throw] needs a preset (preset = "tri_long", ...)')
+    out.setdefault("catch_radius", 5.0)
+    from ._batch import ENGINES
+    from ._engine import METHODS
+
+    if out["engine"] not in ENGINES:
+        raise ValueError(f"sweep: engine must be one of {ENGINES}, got {out['engine']!r}")
+    if out["method"] not in METHODS:
+        raise ValueError(f"sweep: method must be one of {METHODS}, got {out['method']!r}")
+    for key in ("n", "seed", "n_save", "chunk_size", "max_steps", "lanes"):
         v = out[key]
         if isinstance(v, bool) or not isinstance(v, int):
             raise ValueError(f"sweep: {key} must be an integer, got {v!r}")
     if out["n"] < 1:
         raise ValueError(f"sweep: n must be a positive count, got {out['n']}")
-    if out["chunk_size"] < 1 or out["n_save"] < 3 or out["seed"] < 0:
-        raise ValueError("sweep: chunk_size must be >= 1, n_save >= 3 and seed >= 0")
+    if out["chunk_size"] < 1 or out["n_save"] < 3 or out["seed"] < 0 or out["max_steps"] < 1 or out["lanes"] < 1:
+        raise ValueError("sweep: chunk_size, max_steps and lanes must be >= 1, n_save >= 3 and seed >= 0")
     for key in ("t1", "rtol", "atol", "catch_radius"):
         v = out[key]
         if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or not v > 0:
@@ -167,23 +244,29 @@ def validate_spec(spec: dict) -> dict:
             f"sweep: unknown field(s) {bad}; params fields are {list(Params.fields())},"
             f" state fields {list(STATE_FIELDS)}"
         )
+    throw = spec.get("throw", {}) or {}
+    if not isinstance(throw, dict):
+        raise ValueError("sweep: [throw] must be a table")
+    bad = [f"throw.{k}" for k in throw if k not in THROW_FIELDS]
+    if bad:
+        raise ValueError(f"sweep: unknown field(s) {bad}; throw fields are {list(THROW_FIELDS)}")
     out["params"] = {k: _norm_dist(f"params.{k}", v) for k, v in sorted(params.items())}
     out["state"] = {k: _norm_dist(f"state.{k}", v) for k, v in sorted(state.items())}
+    out["throw"] = {k: _norm_dist(f"throw.{k}", v) for k, v in sorted(throw.items())}
     out["x64"] = bool(out["x64"])
     return out
 
 
 def _total(spec) -> int:
-    grids = [
-        d["values"] for d in itertools.chain(spec["params"].values(), spec["state"].values()) if d["dist"] == "grid"
-    ]
+    groups = (spec["params"].values(), spec["state"].values(), spec["throw"].values())
+    grids = [d["values"] for d in itertools.chain(*groups) if d["dist"] == "grid"]
     return spec["n"] * math.prod(len(g) for g in grids)
 
 
 def sample_inputs(spec: dict) -> dict[str, np.ndarray]:
     """The sampled columns, ``{"params.cx0": array, "state.Omega3": array, ...}`` (validated spec)."""
     n_total = _total(spec)
-    fields = [("params", k, d) for k, d in spec["params"].items()] + [("state", k, d) for k, d in spec["state"].items()]
+    fields = [(g, k, d) for g in ("params", "state", "throw") for k, d in spec[g].items()]
     grid_fields = [(g, k, d) for g, k, d in fields if d["dist"] == "grid"]
     cols = {}
     if grid_fields:
@@ -207,7 +290,7 @@ def sample_inputs(spec: dict) -> dict[str, np.ndarray]:
     return cols
 
 
-def _build(cols: dict, start: int, stop: int, size: int):
+def _build(cols: dict, start: int, stop: int, size: int, preset: str | None = None):
     """Params and State of rows [start, stop), padded to ``size`` by repeating the last row."""
     import jax.numpy as jnp
 
@@ -216,6 +299,17 @@ def _build(cols: dict, start: int, stop: int, size: int):
     from ._state import State
 
     idx = np.minimum(np.arange(start, start + size), stop - 1)
+    if preset is not None:
+        from ._presets import preset as get_preset
+
+        pr = get_preset(preset)
+        throw = pr.throw()
+        tv = {f: np.full(size, float(throw.get(f, 0.0))) for f in THROW_FIELDS}
+        for name, col in cols.items():
+            tv[name.split(".", 1)[1]] = np.asarray(col)[idx]
+        state = State.from_throw(radius=pr.boomerang.radius, V0=pr.speed, **tv)
+        params = pr.params()
+        return Params(**{f: jnp.full(size, float(getattr(params, f))) for f in Params.fields()}), state
     base_p, base_s = Params.paper(), State.paper()
     pv = {f: np.full(size, float(getattr(base_p, f))) for f in Params.fields()}
     euler = dict(zip(("theta", "sigma", "psi"), np.asarray(base_s.euler), strict=True))
@@ -228,55 +322,137 @@ def _build(cols: dict, start: int, stop: int, size: int):
     return Params(**pv), State(**{f: jnp.asarray(v) for f, v in sv.items()}, q=q)
 
 
+def check_samples(spec: dict, inputs: dict) -> None:
+    """Build and validate every sampled row (ValueError naming the field and the first bad row)."""
+    n = _total(spec)
+    for name, col in inputs.items():
+        if not np.all(np.isfinite(col)):
+            raise ValueError(f"sweep: {name} has non-finite samples")
+    try:
+        _P, S = _build(inputs, 0, n, n, spec["preset"])
+        S.validate()
+    except ValueError as err:
+        raise ValueError(f"sweep: a sampled throw is out of range ({err}); narrow the distribution") from None
+    if spec["preset"] is None and np.any(np.asarray(S.X1) <= 0):
+        raise ValueError("sweep: every sampled state.X1 (launch height) must be > 0")
+
+
+def _columns(spec: dict, tr, n: int) -> dict:
+    """The table's metric columns from a trajectory with metrics (final, status, t_end, n_steps, metrics)."""
+    from ._simulate import Status
+
+    m = tr.metrics
+    f = tr.final
+    a = lambda x: np.asarray(x)[:n]
+    landed = a(tr.status) == Status.GROUND
+    nan = np.nan
+    closest = a(m.closest_distance)
+    if spec["preset"] is not None:
+        from ._presets import preset as get_preset
+
+        pr = get_preset(spec["preset"])
+        l, V0 = pr.boomerang.radius, pr.speed
+        T = l / V0
+        launch_y, launch_z = 0.0, 0.0
+        land_y, land_z = a(f.Y1) * l, a(f.Z1) * l
+        return {
+            "speed_final_mps": a(f.u) * V0,
+            "spin_final_rps": a(f.Omega3) * V0 / (2 * math.pi * l),
+            "landed": landed,
+            "t_land_s": np.where(landed, a(tr.t_end) * T, nan),
+            "land_forward_m": np.where(landed, land_y - launch_y, nan),
+            "land_left_m": np.where(landed, land_z - launch_z, nan),
+            "land_distance_m": np.where(landed, np.hypot(land_y, land_z), nan),
+            "max_height_m": a(m.max_height) * l,
+            "max_range_m": a(m.max_range) * l,
+            "t_turn_s": a(m.t_turn) * T,
+            "far_distance_m": a(m.far_distance) * l,
+            "closest_distance_m": closest * l,
+            "t_closest_s": a(m.t_closest) * T,
+            "closest_height_m": a(m.closest_point)[:, 0] * l,
+            "returned": closest * l <= spec["catch_radius"],
+            "status": a(tr.status),
+            "t_end_s": a(tr.t_end) * T,
+            "n_steps": a(tr.n_steps),
+        }
+    return {
+        "u_final": a(f.u),
+        "phi_final": a(f.phi),
+        "omega1_final": a(f.omega1),
+        "omega2_final": a(f.omega2),
+        "Omega3_final": a(f.Omega3),
+        "X1_final": a(f.X1),
+        "Y1_final": a(f.Y1),
+        "Z1_final": a(f.Z1),
+        "landed": landed,
+        "t_land": np.where(landed, a(tr.t_end), nan),
+        "land_Y1": np.where(landed, a(f.Y1), nan),
+        "land_Z1": np.where(landed, a(f.Z1), nan),
+        "max_height": a(m.max_height),
+        "max_range": a(m.max_range),
+        "t_turn": a(m.t_turn),
+        "far_distance": a(m.far_distance),
+        "closest_distance": closest,
+        "t_closest": a(m.t_closest),
+        "returned": closest <= spec["catch_radius"],
+        "status": a(tr.status),
+        "t_end": a(tr.t_end),
+        "n_steps": a(tr.n_steps),
+    }
+
+
 @functools.lru_cache(maxsize=8)
 def _chunk_fn(spec_json: str, n_devices: int):
-    """Compiled chunk function (one per process and spec): (Params, State) -> metric columns."""
+    """The diffrax reference chunk (one compilation per process and spec): metrics from saved samples."""
     import jax
     import jax.numpy as jnp
 
-    from ._metrics import flight_summary
-    from ._simulate import Status, simulate
+    from ._metrics import FlightMetrics, flight_summary
+    from ._simulate import simulate
 
     spec = json.loads(spec_json)
-    ts = jnp.linspace(0.0, spec["t1"], spec["n_save"])
+    t1 = _t1(spec)
+    ts = jnp.linspace(0.0, t1, spec["n_save"])
+    model = _model(spec)
 
     def one(p, s):
-        tr = simulate(
-            p, s, spec["t1"], ts=ts, model=spec["model"], rtol=spec["rtol"], atol=spec["atol"], max_steps=10**6
-        )
+        tr = simulate(p, s, t1, ts=ts, model=model, rtol=spec["rtol"], atol=spec["atol"], max_steps=spec["max_steps"])
         summ = flight_summary(tr)
-        landed = tr.status == Status.GROUND
+        f = tr.final
         pos = jnp.where(tr.reached[:, None], tr.position, jnp.stack([s.X1, s.Y1, s.Z1]))
         horiz = jnp.hypot(pos[:, 1] - s.Y1, pos[:, 2] - s.Z1)
-        nan = jnp.nan
-        f = tr.final
-        return {
-            "u_final": f.u,
-            "phi_final": f.phi,
-            "omega1_final": f.omega1,
-            "omega2_final": f.omega2,
-            "Omega3_final": f.Omega3,
-            "X1_final": f.X1,
-            "Y1_final": f.Y1,
-            "Z1_final": f.Z1,
-            "landed": landed,
-            "t_land": jnp.where(landed, tr.t_end, nan),
-            "land_Y1": jnp.where(landed, f.Y1, nan),
-            "land_Z1": jnp.where(landed, f.Z1, nan),
-            "max_height": summ.max_height,
-            "max_range": jnp.maximum(jnp.max(horiz), jnp.hypot(f.Y1 - s.Y1, f.Z1 - s.Z1)),
-            "t_turn": summ.t_turn,
-            "closest_distance": summ.closest_distance,
-            "t_closest": summ.t_closest,
-            "returned": summ.closest_distance <= spec["catch_radius"],
-            "status": tr.status,
-            "t_end": tr.t_end,
-            "n_steps": tr.n_steps,
-        }
+        metrics = FlightMetrics(
+            t_turn=summ.t_turn,
+            far_distance=summ.far_distance,
+            t_closest=summ.t_closest,
+            closest_distance=summ.closest_distance,
+            closest_point=summ.closest_point,
+            max_height=summ.max_height,
+            t_max_height=summ.t_max_height,
+            max_range=jnp.maximum(jnp.max(horiz), jnp.hypot(f.Y1 - s.Y1, f.Z1 - s.Z1)),
+        )
+        return dict(final=f, status=tr.status, t_end=tr.t_end, n_steps=tr.n_steps, metrics=metrics)
 
     from ._batch import jit_over_devices
 
     return jit_over_devices(jax.vmap(one), n_devices)
+
+
+def _t1(spec: dict) -> float:
+    """The horizon in model time (tau): the spec's t1, or its seconds over l / V0 with a preset."""
+    if spec["preset"] is None:
+        return spec["t1"]
+    from ._presets import preset as get_preset
+
+    return spec["t1"] / get_preset(spec["preset"]).time_scale()
+
+
+def _model(spec: dict):
+    if spec["preset"] is None:
+        return spec["model"]
+    from ._presets import preset as get_preset
+
+    return get_preset(spec["preset"]).model()
 
 
 def run_chunk(spec_json: str, inputs: dict, n: int, n_devices: int = 1) -> dict:
@@ -287,12 +463,29 @@ def run_chunk(spec_json: str, inputs: dict, n: int, n_devices: int = 1) -> dict:
     size = int(math.ceil(spec["chunk_size"] / n_devices) * n_devices)
     # float64 or not as the spec says, without touching the caller's global JAX configuration
     with jax.enable_x64(spec["x64"]):
+        P, S = _build(inputs, 0, n, size, spec["preset"])
+        if spec["engine"] == "fused":
+            from ._fused import simulate_fast
+
+            tr = simulate_fast(
+                P,
+                S,
+                _t1(spec),
+                model=_model(spec),
+                method=spec["method"],
+                rtol=spec["rtol"],
+                atol=spec["atol"],
+                max_steps=spec["max_steps"],
+                lanes=spec["lanes"],
+                devices=n_devices,
+                metrics=True,
+            )
+            return _columns(spec, jax.device_get(tr), n)
         fn, sharding = _chunk_fn(spec_json, n_devices)
-        P, S = _build(inputs, 0, n, size)
         if sharding is not None:
             P, S = jax.device_put((P, S), sharding)
         out = jax.device_get(fn(P, S))
-    return {k: np.asarray(v)[:n] for k, v in out.items()}
+    return _columns(spec, types.SimpleNamespace(**out), n)
 
 
 def _versions() -> dict:
@@ -324,6 +517,14 @@ def sweep(spec, out_dir="sweep_out", *, client=None, devices: int | None = None,
     is an error. ``client``: a ``dask.distributed.Client``; chunks then run on its workers
     (each compiles once and takes chunks) and this process assembles the table. ``devices``:
     local JAX devices per chunk (default all).
+
+    Raises:
+        ValueError: a bad spec or a sampled row out of range (before anything is written), or
+            a folder that holds a different sweep.
+
+    Example:
+        >>> table = jb.sweep({"n": 16, "t1": 300.0, "state": {"Omega3": {"dist": "uniform",
+        ...     "low": 1.4, "high": 1.6}}}, "out/sweep_doc", progress=False)   # doctest: +SKIP
     """
     import jax
 
@@ -332,6 +533,8 @@ def sweep(spec, out_dir="sweep_out", *, client=None, devices: int | None = None,
     spec = validate_spec(spec)
     spec_json = json.dumps(spec, sort_keys=True)
     digest = hashlib.sha256(spec_json.encode()).hexdigest()[:16]
+    inputs = sample_inputs(spec)
+    check_samples(spec, inputs)  # every row, before anything is written or compiled
     out = pathlib.Path(out_dir)
     chunks_dir = out / "chunks"
     chunks_dir.mkdir(parents=True, exist_ok=True)
@@ -345,7 +548,6 @@ def sweep(spec, out_dir="sweep_out", *, client=None, devices: int | None = None,
             )
     else:
         spec_file.write_text(json.dumps(meta, indent=1))
-    inputs = sample_inputs(spec)
     n_total = _total(spec)
     cs = spec["chunk_size"]
     n_chunks = math.ceil(n_total / cs)

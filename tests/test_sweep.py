@@ -57,10 +57,16 @@ def test_simulate_batch_chunks_and_broadcasting(batch_inputs):
     np.testing.assert_allclose(a.final.position, b.final.position, rtol=1e-12)
     # one failing lane (k = 0.05 lands) does not spoil the others
     assert a.status.tolist() == [0, 0, 0, 0, 1, 0, 0, 0, 0, 0]
-    # lane 7 equals the unbatched flight
+    # lane 7 equals the unbatched flight on the same engine, and diffrax's to the tolerance
     p7 = P.replace(cy1=float(Pb.cy1[7]))
-    one = jb.simulate(p7, S.replace(Omega3=float(Sb.Omega3[7])), 200.0, **KW)
-    np.testing.assert_allclose(a.final.position[7], np.asarray(one.final.position), rtol=1e-10)
+    s7 = S.replace(Omega3=float(Sb.Omega3[7]))
+    one = jb.simulate_fast(p7, s7, 200.0, **KW)
+    np.testing.assert_allclose(a.final.position[7], np.asarray(one.final.position), rtol=1e-12)
+    ref = jb.simulate(p7, s7, 200.0, **KW)
+    np.testing.assert_allclose(a.final.position[7], np.asarray(ref.final.position), rtol=1e-7)
+    c = jb.simulate_batch(Pb, Sb, 200.0, chunk_size=4, engine="diffrax", **KW)
+    np.testing.assert_allclose(a.final.position, c.final.position, rtol=1e-7, atol=1e-9)
+    assert c.status.tolist() == a.status.tolist()
 
 
 def test_simulate_batch_bad_input(batch_inputs):
