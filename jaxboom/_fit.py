@@ -34,6 +34,7 @@ import jax.numpy as jnp
 import numpy as np
 import optax
 
+from ._fused import simulate_fast
 from ._params import Params
 from ._simulate import Status, simulate
 from ._state import State
@@ -134,10 +135,12 @@ class _Problem(eqx.Module):
 
     fields: tuple[str, ...] = eqx.field(static=True)
     kinds: tuple[str, ...] = eqx.field(static=True)
-    model: object = eqx.field(static=True)
+    model: object  # a pytree: a model holding arrays (a TabulatedPolar law) is traced, not hashed
     rtol: float = eqx.field(static=True)
     atol: float = eqx.field(static=True)
     max_steps: int = eqx.field(static=True)
+    engine: str = eqx.field(static=True, default="fused")
+    method: str = eqx.field(static=True, default="kencarp4")
 
     def params_of(self, theta, base: Params) -> Params:
         return base.replace(**{f: theta[i] for i, f in enumerate(self.fields)})
@@ -145,6 +148,19 @@ class _Problem(eqx.Module):
     def predict(self, theta, base, state0, ts, t1):
         """Positions at ts for every flight: (F, n, 3)."""
         p = self.params_of(theta, base)
+        if self.engine == "fused":
+            return simulate_fast(
+                p,
+                state0,
+                t1,
+                ts=ts,
+                model=self.model,
+                method=self.method,
+                rtol=self.rtol,
+                atol=self.atol,
+                max_steps=self.max_steps,
+                lanes=8,
+            ).position
 
         def one(s, t):
             return simulate(
@@ -170,6 +186,10 @@ class _Problem(eqx.Module):
 
     def res_jac(self, z, data):
         jac, r = jax.jacfwd(lambda zz: (self.residuals(zz, data),) * 2, has_aux=True)(z)
+        return r, jac
+
+    def res_jac_theta(self, theta, data):
+        jac, r = jax.jacfwd(lambda th: (self.residuals_theta(th, data),) * 2, has_aux=True)(theta)
         return r, jac
 
 
@@ -220,7 +240,7 @@ def _run_lbfgs(problem, z0, data, max_iter, gtol, ftol):
 
     hist = jnp.full((max_iter,), jnp.nan, dtype=z0.dtype)
     z, _, k, hist, done = jax.lax.while_loop(cond, body, (z0, opt.init(z0), 0, hist, jnp.array(False)))
-    return z, k, hist, done & _finite(z)
+    return z, k, hist, done & _finite(z), None
 
 
 def _run_adam(problem, z0, data, max_iter, gtol, ftol, learning_rate=0.05):
@@ -239,40 +259,72 @@ def _run_adam(problem, z0, data, max_iter, gtol, ftol, learning_rate=0.05):
 
     hist = jnp.full((max_iter,), jnp.nan, dtype=z0.dtype)
     z, _, k, hist, done = jax.lax.while_loop(cond, body, (z0, opt.init(z0), 0, hist, jnp.array(False)))
-    return z, k, hist, done & _finite(z)
+    return z, k, hist, done & _finite(z), None
 
 
 def _run_lm(problem, z0, data, max_iter, gtol, ftol):
-    """Levenberg-Marquardt with Marquardt scaling; steps that raise the loss are rejected."""
-    r0, j0 = problem.res_jac(z0, data)
-    n = r0.shape[0]
+    """Levenberg-Marquardt with Marquardt scaling; steps that raise the loss are rejected.
+
+    One residual-and-Jacobian evaluation per iteration, at one call site (so one copy of the
+    differentiated flight is compiled): each iteration evaluates the trial point, accepts or
+    rejects it, and proposes the next. It stops when the Gauss-Newton model predicts a relative
+    decrease of the objective below ``ftol``, the gradient is below ``gtol``, or the step is
+    negligible. Returns the Jacobian dr/dz at the solution for the covariance.
+    """
+    r_shape = jax.eval_shape(lambda z: problem.residuals(z, data), z0).shape
+    n = r_shape[0]
+    dt = z0.dtype
+    p = z0.shape[0]
 
     def cond(c):
-        return (c[4] < max_iter) & ~c[6]
+        return (c["k"] < max_iter) & ~c["done"]
 
     def body(c):
-        z, r, jac, lam, k, hist, done = c
+        r_try, jac_try = problem.res_jac(c["z_try"], data)
+        f_old = jnp.where(c["first"], jnp.inf, 0.5 * jnp.mean(c["r"] ** 2))
+        f_new = 0.5 * jnp.mean(r_try * r_try)
+        better = _finite(r_try) & _finite(jac_try) & (f_new < f_old)
+        pick = lambda a, b: jnp.where(better, a, b)
+        z, r, jac = pick(c["z_try"], c["z"]), pick(r_try, c["r"]), pick(jac_try, c["jac"])
+        lam = jnp.where(c["first"], c["lam"], jnp.where(better, c["lam"] / 3.0, c["lam"] * 4.0))
+        f_now = jnp.where(better, f_new, f_old)
         jtj = jac.T @ jac
         g = jac.T @ r
         d = jnp.diag(jtj)
         step = -jnp.linalg.solve(jtj + lam * jnp.diag(jnp.maximum(d, 1e-12 * jnp.max(d))), g)
-        z_try = z + step
-        r_try, jac_try = problem.res_jac(z_try, data)
-        f_old, f_new = 0.5 * jnp.mean(r * r), 0.5 * jnp.mean(r_try * r_try)
-        better = _finite(r_try) & (f_new < f_old)
-        z, r, jac = (jnp.where(better, a, b) for a, b in ((z_try, z), (r_try, r), (jac_try, jac)))
-        lam = jnp.where(better, lam / 3.0, lam * 4.0)
-        f_now = jnp.where(better, f_new, f_old)
-        hist = hist.at[k].set(f_now)
-        small_grad = jnp.max(jnp.abs(jac.T @ r)) / n < gtol
-        small_change = jnp.abs(f_old - f_new) <= ftol * f_old
-        small_step = jnp.max(jnp.abs(step)) < 1e-10 * (1 + jnp.max(jnp.abs(z)))
-        return z, r, jac, lam, k + 1, hist, small_grad | small_change | small_step | (lam > 1e12)
+        pred = (-(g @ step) - 0.5 * step @ (jtj @ step)) / n  # predicted decrease of 1/2 mean r^2
+        small_pred = better & (pred <= ftol * f_now)
+        small_grad = jnp.max(jnp.abs(g)) / n < gtol
+        small_step = jnp.max(jnp.abs(step)) < 1e-12 * (1 + jnp.max(jnp.abs(z)))
+        failed_start = c["first"] & ~better
+        done = small_pred | small_grad | small_step | (lam > 1e12) | failed_start | ~_finite(step)
+        return dict(
+            z=z,
+            r=r,
+            jac=jac,
+            lam=lam,
+            k=c["k"] + 1,
+            hist=c["hist"].at[c["k"]].set(f_now),
+            done=done,
+            ok=~failed_start & (lam <= 1e12) & _finite(z),
+            z_try=z + jnp.where(_finite(step), step, 0.0),
+            first=jnp.array(False),
+        )
 
-    hist = jnp.full((max_iter,), jnp.nan, dtype=z0.dtype)
-    init = (z0, r0, j0, jnp.asarray(1e-3, z0.dtype), 0, hist, jnp.array(False))
-    z, r, jac, lam, k, hist, done = jax.lax.while_loop(cond, body, init)
-    return z, k, hist, done & (lam <= 1e12)
+    init = dict(
+        z=z0,
+        r=jnp.zeros(n, dt),
+        jac=jnp.zeros((n, p), dt),
+        lam=jnp.asarray(1e-3, dt),
+        k=0,
+        hist=jnp.full((max_iter,), jnp.nan, dtype=dt),
+        done=jnp.array(False),
+        ok=jnp.array(True),
+        z_try=z0,
+        first=jnp.array(True),
+    )
+    c = jax.lax.while_loop(cond, body, init)
+    return c["z"], c["k"], c["hist"], c["done"] & c["ok"], c["jac"]
 
 
 _RUNNERS = {"lbfgs": _run_lbfgs, "adam": _run_adam, "lm": _run_lm}
@@ -280,10 +332,14 @@ _RUNNERS = {"lbfgs": _run_lbfgs, "adam": _run_adam, "lm": _run_lm}
 
 def _core(problem, optimizer, max_iter, gtol, ftol, sigma_given, z0, data):
     """Pure, vmappable: optimise, then Gauss-Newton uncertainty in the physical fields."""
-    z, k, hist, converged = _RUNNERS[optimizer](problem, z0, data, max_iter, gtol, ftol)
+    z, k, hist, converged, jac_z = _RUNNERS[optimizer](problem, z0, data, max_iter, gtol, ftol)
     theta = _from_z(z, problem.kinds, data[5])
-    r = problem.residuals_theta(theta, data)
-    jac = jax.jacfwd(problem.residuals_theta)(theta, data)
+    if jac_z is None:
+        r, jac = problem.res_jac_theta(theta, data)
+    else:  # the optimiser's last Jacobian, dr/dz, turned into dr/dtheta (diagonal chain rule)
+        r = problem.residuals_theta(theta, data)
+        dtheta_dz = jnp.diag(jax.jacfwd(_from_z)(z, problem.kinds, data[5]))
+        jac = jac_z / dtheta_dz
     n, p = jac.shape
     rss = jnp.sum(r * r)
     s2 = jnp.where(sigma_given, 1.0, rss / max(n - p, 1))
@@ -307,8 +363,7 @@ def _core(problem, optimizer, max_iter, gtol, ftol, sigma_given, z0, data):
     )
 
 
-_STATIC = (0, 1, 2, 3, 4, 5)
-_core_jit = jax.jit(_core, static_argnums=_STATIC)
+_core_jit = eqx.filter_jit(_core)
 
 
 def _core_batch(problem, optimizer, max_iter, gtol, ftol, sigma_given, z0, data):
@@ -318,7 +373,7 @@ def _core_batch(problem, optimizer, max_iter, gtol, ftol, sigma_given, z0, data)
     )
 
 
-_core_batch_jit = jax.jit(_core_batch, static_argnums=_STATIC)
+_core_batch_jit = eqx.filter_jit(_core_batch)
 
 
 def _numeric(params: Params) -> Params:
@@ -383,22 +438,34 @@ def _prepare(params0, state0, ts, positions, fit_fields, sigma, model):
     return fit_fields, s0, ts, pos, weight, t1, n_flights
 
 
-def _check_start(params0, s0, ts, t1, model, rtol, atol, max_steps):
+def _check_start(params0, s0, ts, t1, model, rtol, atol, max_steps, engine="fused", method="kencarp4"):
+    """Fly the starting point once: every observation must lie within its flight."""
+    if engine == "fused":
+        tr = simulate_fast(
+            params0, s0, t1, model=model, method=method, rtol=rtol, atol=atol, max_steps=max_steps, lanes=8
+        )
+        statuses, t_ends = np.atleast_1d(np.asarray(tr.status)), np.atleast_1d(np.asarray(tr.t_end))
+    else:
+        statuses, t_ends = [], []
+        for i in range(ts.shape[0]):
+            s = jax.tree_util.tree_map(lambda x, i=i: x[i], s0)
+            tr = simulate(params0, s, t1, ts=ts[i], model=model, rtol=rtol, atol=atol, max_steps=max_steps)
+            statuses.append(int(tr.status))
+            t_ends.append(float(tr.t_end))
     for i in range(ts.shape[0]):
-        s = jax.tree_util.tree_map(lambda x, i=i: x[i], s0)
-        tr = simulate(params0, s, t1, ts=ts[i], model=model, rtol=rtol, atol=atol, max_steps=max_steps)
-        status = Status(int(tr.status))
+        status = Status(int(statuses[i]))
         last = float(np.max(ts[i]))
-        if status not in (Status.COMPLETED, Status.GROUND) or float(tr.t_end) < last:
+        if status not in (Status.COMPLETED, Status.GROUND) or float(t_ends[i]) < last:
             raise ValueError(
-                f"fit: at the starting point, flight {i} {status.message} at tau={float(tr.t_end):.6g}, "
+                f"fit: at the starting point, flight {i} {status.message} at tau={float(t_ends[i]):.6g}, "
                 f"before the last observation at t={last:.6g}; observations must lie within the flight"
             )
 
 
-def _build_problem(params0, fit_fields, model, rtol, atol, max_steps):
+def _build_problem(params0, fit_fields, model, rtol, atol, max_steps, engine="fused", method="kencarp4"):
     theta0 = jnp.asarray([float(np.asarray(getattr(params0, f))) for f in fit_fields])
-    return _Problem(fit_fields, _kinds(params0, fit_fields), model, rtol, atol, max_steps), theta0
+    problem = _Problem(fit_fields, _kinds(params0, fit_fields), model, rtol, atol, max_steps, engine, method)
+    return problem, theta0
 
 
 def _message(converged, k, optimizer, corr, cond, fields, theta, sd):
@@ -432,13 +499,15 @@ def fit(
     fit: Sequence[str] = ("cx0", "cx1", "cy1"),
     model="averaged",
     sigma=None,
-    optimizer: str = "lbfgs",
+    optimizer: str = "lm",
     max_iter: int = 100,
     gtol: float = 1e-10,
     ftol: float = 1e-12,
-    rtol: float = 1e-8,
-    atol: float = 1e-10,
+    rtol: float = 1e-6,
+    atol: float = 1e-9,
     max_steps: int = 200_000,
+    engine: str = "fused",
+    method: str = "kencarp4",
 ) -> FitResult:
     """Fit Params fields to observed centre-of-mass positions (see the module docstring).
 
@@ -452,70 +521,79 @@ def fit(
         model: any :func:`jaxboom.simulate` model.
         sigma: position noise (scalar or broadcastable to ``positions``); estimated from the
             residuals when None.
-        optimizer: ``"lbfgs"`` (optax L-BFGS + zoom line search), ``"adam"`` (optax) or ``"lm"``
-            (Levenberg-Marquardt).
+        optimizer: ``"lm"`` (Levenberg-Marquardt on the forward Jacobian, the default: the fewest
+            flights per fit), ``"lbfgs"`` (optax L-BFGS + zoom line search) or ``"adam"`` (optax).
         max_iter, gtol, ftol: iteration limit; stop when max |grad| < gtol or the relative
             decrease of the objective is below ftol.
-        rtol, atol, max_steps: simulation tolerances.
+        rtol, atol, max_steps: simulation tolerances (the defaults of :func:`jaxboom.simulate_fast`:
+            final positions within about 1e-8 relative of a tight reference on the paper's flight).
+        engine: ``"fused"`` (:func:`jaxboom.simulate_fast`, the default) or ``"diffrax"``
+            (:func:`jaxboom.simulate` with ``diffrax.ForwardMode``, the reference).
+        method: the fused engine's method, ``"kencarp4"`` (default) or ``"dopri5"``.
 
-    Raises ``ValueError`` for unknown fields, mismatched shapes, non-finite observations,
-    observation times outside the flight, or a starting point where the flight fails.
+    Returns:
+        a :class:`FitResult`.
+
+    Raises:
+        ValueError: unknown fields, engine, method or optimizer, mismatched shapes,
+            non-finite observations, observation times outside the flight, or a starting
+            point where the flight fails.
+
+    Example:
+        >>> import numpy as np, jaxboom as jb
+        >>> P, S = jb.Params.paper(), jb.State.paper()
+        >>> ts = np.linspace(0, 1000, 50)
+        >>> obs = jb.synthetic_observations(P, S, ts, noise=0.1)
+        >>> res = jb.fit(P.replace(cy1=4.5), S, ts, obs, fit=("cy1",))   # doctest: +SKIP
     """
-    return _setup_and_run(
-        "fit",
-        params0,
-        state0,
-        ts,
-        positions,
-        None,
-        fit,
-        model,
-        sigma,
-        optimizer,
-        max_iter,
-        gtol,
-        ftol,
-        rtol,
-        atol,
-        max_steps,
-    )
+    opts = _FitOptions(fit, model, sigma, optimizer, max_iter, gtol, ftol, rtol, atol, max_steps, engine, method)
+    return _setup_and_run("fit", params0, state0, ts, positions, None, opts)
 
 
-def _setup_and_run(
-    name,
-    params0,
-    state0,
-    ts,
-    positions,
-    batch,
-    fit,
-    model,
-    sigma,
-    optimizer,
-    max_iter,
-    gtol,
-    ftol,
-    rtol,
-    atol,
-    max_steps,
-):
+@dataclasses.dataclass(frozen=True)
+class _FitOptions:
+    """The options that travel together from :func:`fit`/:func:`fit_batch` to the compiled core."""
+
+    fields: Sequence[str]
+    model: object
+    sigma: object
+    optimizer: str
+    max_iter: int
+    gtol: float
+    ftol: float
+    rtol: float
+    atol: float
+    max_steps: int
+    engine: str
+    method: str
+
+
+def _setup_and_run(name, params0, state0, ts, positions, batch, o: _FitOptions):
     """Validate, check the starting flight, build the problem and run the compiled core.
 
     ``batch`` is None for one fit, or the (B,) + positions.shape stack of datasets.
     """
-    if optimizer not in _OPTIMIZERS:
-        raise ValueError(f"{name}: optimizer must be one of {_OPTIMIZERS}, got {optimizer!r}")
-    fields, s0, ts_a, pos, weight, t1, _ = _prepare(params0, state0, ts, positions, fit, sigma, model)
+    from ._batch import ENGINES
+    from ._engine import METHODS
+
+    if o.optimizer not in _OPTIMIZERS:
+        raise ValueError(f"{name}: optimizer must be one of {_OPTIMIZERS}, got {o.optimizer!r}")
+    if o.engine not in ENGINES:
+        raise ValueError(f"{name}: engine must be one of {ENGINES}, got {o.engine!r}")
+    if o.method not in METHODS:
+        raise ValueError(f"{name}: method must be one of {METHODS}, got {o.method!r}")
+    fields, s0, ts_a, pos, weight, t1, _ = _prepare(params0, state0, ts, positions, o.fields, o.sigma, o.model)
     if batch is not None and not np.all(np.isfinite(batch)):
         raise ValueError(f"{name}: observed positions must be finite")
-    _check_start(params0, s0, ts_a, t1, model, rtol, atol, max_steps)
-    problem, theta0 = _build_problem(params0, fields, model, rtol, atol, max_steps)
+    sim = (o.model, o.rtol, o.atol, o.max_steps, o.engine, o.method)
+    _check_start(params0, s0, ts_a, t1, *sim)
+    problem, theta0 = _build_problem(params0, fields, *sim)
     z0 = _to_z(theta0, problem.kinds, theta0)
     obs = jnp.asarray(pos) if batch is None else jnp.asarray(batch.reshape((batch.shape[0],) + pos.shape))
     data = (_numeric(params0), s0, jnp.asarray(ts_a), obs, jnp.asarray(weight), theta0, jnp.asarray(t1))
     core = _core_jit if batch is None else _core_batch_jit
-    out = jax.device_get(core(problem, optimizer, max_iter, gtol, ftol, sigma is not None, z0, data))
-    return _result(params0, fields, out, optimizer)
+    out = jax.device_get(core(problem, o.optimizer, o.max_iter, o.gtol, o.ftol, o.sigma is not None, z0, data))
+    return _result(params0, fields, out, o.optimizer)
 
 
 def _result(params0, fields, out, optimizer):
@@ -568,9 +646,11 @@ def fit_batch(
     max_iter: int = 50,
     gtol: float = 1e-10,
     ftol: float = 1e-12,
-    rtol: float = 1e-8,
-    atol: float = 1e-10,
+    rtol: float = 1e-6,
+    atol: float = 1e-9,
     max_steps: int = 200_000,
+    engine: str = "fused",
+    method: str = "kencarp4",
 ) -> FitResult:
     """Independent fits of B datasets in one compiled, vmapped call (bootstrap studies).
 
@@ -581,24 +661,8 @@ def fit_batch(
     pos_b = np.asarray(positions, dtype=float)
     if pos_b.ndim < 3:
         raise ValueError(f"fit_batch: positions must have a leading dataset axis, got shape {pos_b.shape}")
-    return _setup_and_run(
-        "fit_batch",
-        params0,
-        state0,
-        ts,
-        pos_b[0],
-        pos_b,
-        fit,
-        model,
-        sigma,
-        optimizer,
-        max_iter,
-        gtol,
-        ftol,
-        rtol,
-        atol,
-        max_steps,
-    )
+    opts = _FitOptions(fit, model, sigma, optimizer, max_iter, gtol, ftol, rtol, atol, max_steps, engine, method)
+    return _setup_and_run("fit_batch", params0, state0, ts, pos_b[0], pos_b, opts)
 
 
 def synthetic_observations(params: Params, state0: State, ts, *, noise: float = 0.0, seed: int = 0, model="averaged"):

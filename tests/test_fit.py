@@ -25,7 +25,7 @@ def observed():
 
 @pytest.fixture(scope="module")
 def fit_lbfgs(observed):
-    return jb.fit(START, S, TS, observed)
+    return jb.fit(START, S, TS, observed, optimizer="lbfgs")
 
 
 def test_recovery_lbfgs(fit_lbfgs):
@@ -56,12 +56,12 @@ def test_objective_gradient_matches_finite_differences(observed):
     fields, s0, ts, pos, w, t1, _ = F._prepare(
         START, S, TS[:60], observed[:60], ("cx0", "cx1", "cy1"), None, "averaged"
     )
-    problem, theta0 = F._build_problem(START, fields, "averaged", 1e-11, 1e-13, 200_000)
+    problem, theta0 = F._build_problem(START, fields, "averaged", 1e-11, 1e-13, 200_000, "fused", "dopri5")
     data = (START, s0, jnp.asarray(ts), jnp.asarray(pos), jnp.asarray(w), theta0, jnp.asarray(t1))
     f = jax.jit(F._objective(problem))
     z0 = F._to_z(theta0, problem.kinds, theta0)
     g = jax.jit(jax.grad(f))(z0, data)
-    h = 1e-6
+    h = 1e-5
     fd = [(f(z0.at[i].add(h), data) - f(z0.at[i].add(-h), data)) / (2 * h) for i in range(3)]
     np.testing.assert_allclose(np.asarray(g), np.asarray(fd), rtol=1e-6)
 
