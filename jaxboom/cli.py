@@ -13,12 +13,10 @@ __all__ = ["main"]
 
 def _paper(args: argparse.Namespace) -> int:
     import jax
-
-    jax.config.update("jax_enable_x64", True)  # application-level choice: reference accuracy
     import jax.numpy as jnp
     import numpy as np
 
-    from . import Params, State, simulate
+    from . import Params, State, simulate, simulate_fast
     from ._io import write_csv
     from ._metrics import flight_summary
     from .plotting import plot_flights
@@ -31,9 +29,14 @@ def _paper(args: argparse.Namespace) -> int:
     for model in args.models:
         print(f"flying model={model!r} to tau={args.t1:g} (rtol={args.rtol:g}, atol={args.atol:g}) ...", flush=True)
         t0 = time.perf_counter()
-        traj = simulate(
-            params, state0, args.t1, ts=ts, model=model, rtol=args.rtol, atol=args.atol, progress=not args.quiet
-        )
+        if args.engine == "fused":  # dopri5: at these tight tolerances it takes the fewest steps
+            traj = simulate_fast(
+                params, state0, args.t1, ts=ts, model=model, method="dopri5", rtol=args.rtol, atol=args.atol
+            )
+        else:
+            traj = simulate(
+                params, state0, args.t1, ts=ts, model=model, rtol=args.rtol, atol=args.atol, progress=not args.quiet
+            )
         traj = jax.block_until_ready(traj)
         wall = time.perf_counter() - t0
         flights[model] = traj
@@ -76,12 +79,10 @@ def _paper(args: argparse.Namespace) -> int:
 
 
 def _fit(args: argparse.Namespace) -> int:
-    import jax
 
-    jax.config.update("jax_enable_x64", True)
     import numpy as np
 
-    from . import Params, State, simulate
+    from . import Params, State, simulate_fast
     from ._fit import fit, load_observations
 
     ts, pos = load_observations(args.data)
@@ -107,6 +108,7 @@ def _fit(args: argparse.Namespace) -> int:
         fit=fields,
         model=args.model,
         optimizer=args.optimizer,
+        engine=args.engine,
         sigma=args.sigma,
         max_iter=args.max_iter,
     )
@@ -122,8 +124,9 @@ def _fit(args: argparse.Namespace) -> int:
             print(f"  {f:>6} " + " ".join(f"{v:+.4f}" for v in row))
     out = pathlib.Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    tr0 = simulate(params0, state0, float(ts.max()), ts=np.linspace(0, ts.max(), 1001), model=args.model)
-    tr1 = simulate(res.params, state0, float(ts.max()), ts=np.linspace(0, ts.max(), 1001), model=args.model)
+    dense = np.linspace(0, ts.max(), 1001)
+    tr0 = simulate_fast(params0, state0, float(ts.max()), ts=dense, model=args.model)
+    tr1 = simulate_fast(res.params, state0, float(ts.max()), ts=dense, model=args.model)
     import matplotlib
 
     matplotlib.use("Agg")
@@ -141,7 +144,7 @@ def _fit(args: argparse.Namespace) -> int:
     ax.set_title("observed and fitted paths (X1 up)")
     ax.legend()
     ax2 = fig.add_subplot(1, 3, 2)
-    fitted_at_obs = np.asarray(simulate(res.params, state0, float(ts.max()), ts=ts, model=args.model).position)
+    fitted_at_obs = np.asarray(simulate_fast(res.params, state0, float(ts.max()), ts=ts, model=args.model).position)
     ax2.plot(ts, np.linalg.norm(fitted_at_obs - pos, axis=-1), ".", ms=3)
     ax2.set_xlabel("tau")
     ax2.set_ylabel("|fitted - observed| (l)")
@@ -189,12 +192,10 @@ def _sweep(args: argparse.Namespace) -> int:
 
 
 def _throw(args: argparse.Namespace) -> int:
-    import jax
 
-    jax.config.update("jax_enable_x64", True)
     import numpy as np
 
-    from . import Params, PhysicalParams, State, simulate, trajectory_si
+    from . import Params, PhysicalParams, State, simulate, simulate_fast, trajectory_si
     from ._metrics import flight_summary
     from ._presets import preset
     from .models import BoundedLaw, Strip
@@ -258,7 +259,8 @@ def _throw(args: argparse.Namespace) -> int:
         # wind blowing FROM azimuth wind_from (0: from ahead, +Y), in units of V0
         wind = [0.0, -args.wind * np.cos(a) / V0, -args.wind * np.sin(a) / V0]
     model = Strip(law=BoundedLaw(), n_gamma=args.n_gamma, n_wings=args.n_wings)
-    tr = simulate(params, state0, t1, ts=ts, model=model, wind=wind, rtol=1e-7, atol=1e-9, max_steps=10**6)
+    fly = simulate_fast if args.engine == "fused" else simulate
+    tr = fly(params, state0, t1, ts=ts, model=model, wind=wind, rtol=1e-7, atol=1e-9, max_steps=10**6)
     si = trajectory_si(tr, l=l, V0=V0)
     summ = flight_summary(tr)
     ok = np.asarray(tr.reached)
@@ -321,13 +323,15 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--atol", type=float, default=1e-10)
     p.add_argument("--models", nargs="+", default=["averaged", "printed"], choices=["averaged", "printed"])
     p.add_argument("--quiet", action="store_true", help="no progress bars")
+    p.add_argument("--engine", default="fused", choices=["fused", "diffrax"], help="integrator (default fused)")
     p.set_defaults(func=_paper)
     f = sub.add_parser("fit", help="fit Params fields to observed positions (CSV: t, X1, Y1, Z1) of the paper's launch")
     f.add_argument("data", help="CSV with columns t, X1, Y1, Z1 (dimensionless)")
     f.add_argument("--fit", default="cx0,cx1,cy1", help="comma-separated fields to fit (default cx0,cx1,cy1)")
     f.add_argument("--start", default="", help="starting values, e.g. cx0=0.013,cx1=2.8 (default: the paper's)")
     f.add_argument("--model", default="averaged", choices=["averaged", "printed", "strip", "blade"])
-    f.add_argument("--optimizer", default="lbfgs", choices=["lbfgs", "adam", "lm"])
+    f.add_argument("--optimizer", default="lm", choices=["lbfgs", "adam", "lm"])
+    f.add_argument("--engine", default="fused", choices=["fused", "diffrax"], help="integrator (default fused)")
     f.add_argument("--sigma", type=float, default=None, help="position noise (default: estimated)")
     f.add_argument("--max-iter", type=int, default=100)
     f.add_argument("--out", default="out", help="folder for fit.png (default out)")
@@ -366,6 +370,7 @@ def main(argv: list[str] | None = None) -> int:
     t.add_argument("--max-time", type=float, default=10.0, help="longest flight time, s")
     t.add_argument("--n-gamma", type=int, default=64, help="gamma quadrature points of the strip model")
     t.add_argument("--out", default="out")
+    t.add_argument("--engine", default="fused", choices=["fused", "diffrax"], help="integrator (default fused)")
     t.set_defaults(func=_throw)
     args = parser.parse_args(argv)
     if args.command == "paper":
@@ -373,7 +378,11 @@ def main(argv: list[str] | None = None) -> int:
             parser.error("--t1 must be positive")
         if args.n_save < 3:
             parser.error("--n-save must be at least 3")
-    return args.func(args)
+    import jax
+
+    # float64 for these commands, as a context: a Python caller's global JAX configuration is untouched
+    with jax.enable_x64(True):
+        return args.func(args)
 
 
 if __name__ == "__main__":

@@ -68,19 +68,19 @@ def state_rows(S: State, has_gamma: bool, dtype) -> jax.Array:
     return jnp.stack(jnp.broadcast_arrays(*[jnp.asarray(r, dtype) for r in rows]))
 
 
-def state_of(Y, has_gamma: bool) -> State:
+def state_of(R, has_gamma: bool) -> State:
     """A :class:`State` (leaves shaped like a row) of state rows, axis 0."""
     return State(
-        u=Y[U],
-        phi=Y[PHI],
-        omega1=Y[W1],
-        omega2=Y[W2],
-        Omega3=Y[W3],
-        X1=Y[X],
-        Y1=Y[Y],
-        Z1=Y[Z],
-        q=jnp.stack([Y[QW], Y[QX], Y[QY], Y[QZ]], axis=-1),
-        gamma=Y[G] if has_gamma else None,
+        u=R[U],
+        phi=R[PHI],
+        omega1=R[W1],
+        omega2=R[W2],
+        Omega3=R[W3],
+        X1=R[X],
+        Y1=R[Y],
+        Z1=R[Z],
+        q=jnp.stack([R[QW], R[QX], R[QY], R[QZ]], axis=-1),
+        gamma=R[G] if has_gamma else None,
     )
 
 
@@ -94,25 +94,25 @@ def derivative(model, has_gamma: bool):
     """
     if isinstance(model, LoadsModel):
 
-        def f(P, Y, t):
+        def f(P, R, t):
             params, wind = params_of(P)
-            extra = (Y[G],) if has_gamma else ()
-            L = model.loads(params, Y[U], Y[PHI], Y[W1], Y[W2], Y[W3], *extra)
-            r = rigid_body_rates(params, Y[U], Y[COS], Y[SIN], Y[W1], Y[W2], Y[W3], Y[QW], Y[QX], Y[QY], Y[QZ], L, wind)
-            rows = [r.du, r.dphi, -Y[SIN] * r.dphi, Y[COS] * r.dphi, r.domega1, r.domega2, r.dOmega3]
+            extra = (R[G],) if has_gamma else ()
+            L = model.loads(params, R[U], R[PHI], R[W1], R[W2], R[W3], *extra)
+            r = rigid_body_rates(params, R[U], R[COS], R[SIN], R[W1], R[W2], R[W3], R[QW], R[QX], R[QY], R[QZ], L, wind)
+            rows = [r.du, r.dphi, -R[SIN] * r.dphi, R[COS] * r.dphi, r.domega1, r.domega2, r.dOmega3]
             rows += [r.dX1, r.dY1, r.dZ1, r.dqw, r.dqx, r.dqy, r.dqz]
             if has_gamma:
-                rows.append(Y[W3] - r.w3)
+                rows.append(R[W3] - r.w3)
             return jnp.stack(rows)
 
         return f
 
-    def f(P, Y, t):
+    def f(P, R, t):
         params, wind = params_of(P)
-        st = state_of(Y, has_gamma)
-        t = jnp.broadcast_to(t, Y[U].shape)
+        st = state_of(R, has_gamma)
+        t = jnp.broadcast_to(t, R[U].shape)
         d = jax.vmap(model)(t, st, params)
-        rows = [d.u, d.phi, -Y[SIN] * d.phi, Y[COS] * d.phi, d.omega1, d.omega2, d.Omega3]
+        rows = [d.u, d.phi, -R[SIN] * d.phi, R[COS] * d.phi, d.omega1, d.omega2, d.Omega3]
         rows += [d.X1 + wind[0], d.Y1 + wind[1], d.Z1 + wind[2]] + [d.q[..., i] for i in range(4)]
         if has_gamma:
             rows.append(d.gamma)
