@@ -1,11 +1,14 @@
 """Sweep benchmarks (not tests): throughput and peak memory, and 1 vs 2 CPU devices.
 
-    python -m benchmarks.sweep [--sizes 10000 100000] [--shard-sizes 4096 16384] [--out benchmarks/results]
+    python -m benchmarks.sweep [--sizes 20000 100000] [--shard-sizes 16384] [--engine fused]
+                               [--rtol 3e-5 --atol 3e-8] [--out benchmarks/results]
 
 Workload (sweep issue): the paper's flight to tau = 1000, all 10 parameters perturbed by
-independent 5% relative Gaussians, averaged model, rtol 1e-6, atol 1e-9, float64, 201
-saved samples per flight for the metrics. Each configuration runs in a fresh subprocess, so
-the peak resident memory (ru_maxrss) is that run's own, compile included.
+independent 5% relative Gaussians, averaged model, float64. The fused engine (the default)
+accumulates the metrics during the flight; ``--engine diffrax`` runs the reference path with
+201 saved samples per flight. Each configuration runs in a fresh subprocess, so the peak
+resident memory (ru_maxrss) is that run's own, compile included, and so is the wall time.
+``--preset-n N`` adds the real-throw sweep of ``examples/sweep_tri_long.toml`` with N throws.
 """
 
 import argparse
@@ -22,27 +25,36 @@ import jax
 jax.config.update("jax_enable_x64", True)
 import jaxboom as jb
 n, chunk, out, devices = int(sys.argv[1]), int(sys.argv[2]), sys.argv[3], int(sys.argv[4])
+engine, rtol, atol, preset = sys.argv[5], float(sys.argv[6]), float(sys.argv[7]), sys.argv[8]
 fields = ["chi", "J", "k", "e", "mu", "beta", "eps", "cx0", "cx1", "cy1"]
 base = jb.Params.paper()
-spec = {"n": n, "seed": 0, "t1": 1000.0, "rtol": 1e-6, "atol": 1e-9, "n_save": 201, "chunk_size": chunk,
-        "params": {f: {"dist": "normal", "mean": float(getattr(base, f)), "rel_std": 0.05} for f in fields}}
+if preset == "none":
+    spec = {"n": n, "seed": 0, "t1": 1000.0, "rtol": rtol, "atol": atol, "n_save": 201, "chunk_size": chunk,
+            "engine": engine,
+            "params": {f: {"dist": "normal", "mean": float(getattr(base, f)), "rel_std": 0.05} for f in fields}}
+else:
+    spec = jb.load_spec(preset) | {"n": n, "chunk_size": chunk, "engine": engine}
 t = time.perf_counter()
 table = jb.sweep(spec, out, devices=devices, progress=False)
 wall = time.perf_counter() - t
 status = [int((table["status"] == c).sum()) for c in range(5)]
-print(json.dumps({"n": n, "chunk": chunk, "devices": devices, "n_devices_visible": len(jax.devices()), "wall_s": wall,
-                  "throws_per_s": n / wall, "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
-                  "status": status}))
+row = {"n": n, "chunk": chunk, "devices": devices, "n_devices_visible": len(jax.devices()), "wall_s": wall,
+       "throws_per_s": n / wall, "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
+       "status": status, "engine": engine, "rtol": spec["rtol"] if "rtol" in spec else None, "preset": preset}
+if "returned" in table:
+    row["returned"] = int(table["returned"].sum())
+print(json.dumps(row))
 """
 
 
-def run(n, chunk, devices, visible):
+def run(n, chunk, devices, visible, engine="fused", rtol=3e-5, atol=3e-8, preset="none"):
     env = dict(os.environ)
     if visible > 1:
         env["XLA_FLAGS"] = f"--xla_force_host_platform_device_count={visible}"
     with tempfile.TemporaryDirectory() as d:
+        args = [str(n), str(chunk), d, str(devices), engine, str(rtol), str(atol), preset]
         out = subprocess.run(
-            [sys.executable, "-c", CHILD, str(n), str(chunk), d, str(devices)],
+            [sys.executable, "-c", CHILD, *args],
             env=env,
             capture_output=True,
             text=True,
@@ -55,15 +67,23 @@ def run(n, chunk, devices, visible):
 
 def main():
     ap = argparse.ArgumentParser()
-    ap.add_argument("--sizes", type=int, nargs="+", default=[10_000, 100_000])
-    ap.add_argument("--shard-sizes", type=int, nargs="+", default=[4096, 16384])
-    ap.add_argument("--chunk", type=int, default=4096)
+    ap.add_argument("--sizes", type=int, nargs="+", default=[20_000, 100_000])
+    ap.add_argument("--shard-sizes", type=int, nargs="+", default=[16384])
+    ap.add_argument("--chunk", type=int, default=8192)
+    ap.add_argument("--engine", default="fused", choices=["fused", "diffrax"])
+    ap.add_argument("--rtol", type=float, default=3e-5)
+    ap.add_argument("--atol", type=float, default=3e-8)
+    ap.add_argument("--preset-n", type=int, default=10_000, help="throws of the tri_long preset sweep (0: skip)")
     ap.add_argument("--out", default="benchmarks/results")
     args = ap.parse_args()
-    rows = {"throughput": [run(n, args.chunk, 1, 1) for n in args.sizes], "sharding": []}
+    tol = dict(engine=args.engine, rtol=args.rtol, atol=args.atol)
+    rows = {"throughput": [run(n, args.chunk, 2, 2, **tol) for n in args.sizes], "sharding": []}
+    if args.preset_n:
+        spec = str(pathlib.Path(__file__).resolve().parents[1] / "examples" / "sweep_tri_long.toml")
+        rows["preset"] = run(args.preset_n, 4096, 2, 2, engine=args.engine, preset=spec)
     for n in args.shard_sizes:
-        one = run(n, min(args.chunk, n), 1, 2)
-        two = run(n, min(args.chunk, n), 2, 2)
+        one = run(n, min(args.chunk, n), 1, 2, **tol)
+        two = run(n, min(args.chunk, n), 2, 2, **tol)
         rows["sharding"].append(
             {
                 "n": n,
@@ -76,9 +96,16 @@ def main():
     out = pathlib.Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     (out / "sweep.json").write_text(json.dumps(rows, indent=1))
+    print(f"\nengine {args.engine}, rtol {args.rtol:g}, atol {args.atol:g}, 2 devices, end to end (compile included)")
     print("\n| throws | wall (s) | throws/s | peak RSS (MB) |\n|---:|---:|---:|---:|")
     for r in rows["throughput"]:
         print(f"| {r['n']} | {r['wall_s']:.1f} | {r['throws_per_s']:.0f} | {r['peak_rss_mb']:.0f} |")
+    if "preset" in rows:
+        r = rows["preset"]
+        print(
+            f"\ntri_long preset sweep: {r['n']} throws in {r['wall_s']:.1f} s ({r['throws_per_s']:.0f}/s),"
+            f" {r.get('returned', 0)} came back within the catch radius; peak RSS {r['peak_rss_mb']:.0f} MB"
+        )
     print("\n| throws | 1 device (s) | 2 devices (s) | speed-up |\n|---:|---:|---:|---:|")
     for r in rows["sharding"]:
         print(f"| {r['n']} | {r['one_device_s']:.1f} | {r['two_devices_s']:.1f} | {r['speedup']:.2f}x |")

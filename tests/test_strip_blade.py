@@ -286,3 +286,23 @@ def test_grad_through_tabulated_table():
     h = 1e-5
     fd = (final_z(cy0.at[i].add(h)) - final_z(cy0.at[i].add(-h))) / (2 * h)
     assert float(g[i]) == pytest.approx(float(fd), rel=1e-4)
+
+
+def test_bounded_law_from_velocity_is_the_law_at_alpha():
+    """The trig-free BoundedLaw path equals law(beta - atan2(v3, v2)) in every quadrant (reverse flow
+    included), and the generic path of any other law is that formula."""
+    rng = np.random.default_rng(5)
+    v2, v3 = rng.normal(0, 1.5, 400), rng.normal(0, 1.5, 400)
+    vabs = np.hypot(v2, v3)
+    for beta in (-0.3, 0.034, 0.2):
+        p = jb.Params.paper().replace(beta=beta, cx1=2.0, cy1=4.0)
+        alpha = beta - np.arctan2(v3, v2)
+        want = BoundedLaw()(alpha, p)
+        got = BoundedLaw().from_velocity(v2, v3, vabs, p)
+        for a, b in zip(got, want, strict=True):
+            np.testing.assert_allclose(np.asarray(a), np.asarray(b), rtol=1e-12, atol=1e-14)
+        paper = PaperLaw().from_velocity(v2, v3, vabs, p)
+        for a, b in zip(paper, PaperLaw()(alpha, p), strict=True):
+            np.testing.assert_allclose(np.asarray(a), np.asarray(b), rtol=1e-14)
+    cx, cy = BoundedLaw().from_velocity(0.0, 0.0, 0.0, p)
+    assert float(cx) == float(p.cx0) and float(cy) == 0.0  # finite at rest

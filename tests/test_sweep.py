@@ -249,3 +249,52 @@ def test_cli_sweep(tmp_path, capsys):
     out = capsys.readouterr().out
     assert "6 throws in" in out and "status: COMPLETED 6" in out
     assert (tmp_path / "o" / "sweep.parquet").exists()
+
+
+def test_sweep_of_preset_throws_in_si_units(tmp_path):
+    """A spec naming a preset samples throws in m/s, rev/s and degrees; the table is in m and s."""
+    spec = {
+        "preset": "tri",
+        "n": 6,
+        "t1": 8.0,
+        "chunk_size": 8,
+        "throw": {
+            "speed": {"dist": "uniform", "low": 20.0, "high": 22.0},
+            "spin": {"dist": "grid", "values": [11.5, 12.5]},
+            "layover": {"dist": "uniform", "low": 12.0, "high": 20.0},
+        },
+    }
+    table = jb.sweep(spec, tmp_path, progress=False)
+    assert len(table["index"]) == 12
+    for col in ("throw.speed", "throw.spin", "throw.layover", "closest_distance_m", "t_closest_s", "land_distance_m"):
+        assert col in table, col
+    np.testing.assert_array_equal(table["returned"], table["closest_distance_m"] <= 2.0)
+    # the first throw, flown by hand in SI units, gives the same closest return
+    pr = jb.preset("tri")
+    s0 = jb.State.from_throw(
+        speed=float(table["throw.speed"][0]),
+        spin=float(table["throw.spin"][0]),
+        layover=float(table["throw.layover"][0]),
+        elevation=pr.elevation,
+        release_height=pr.release_height,
+        radius=pr.boomerang.radius,
+        V0=pr.speed,
+    )
+    tr = jb.simulate_fast(pr.params(), s0, 8.0 / pr.time_scale(), model=pr.model(), metrics=True)
+    np.testing.assert_allclose(
+        float(tr.metrics.closest_distance) * pr.boomerang.radius, table["closest_distance_m"][0], rtol=1e-9
+    )
+    assert np.all(table["status"] == jb.Status.GROUND)  # every throw lands within 8 s
+    assert np.all((table["t_land_s"] > 3) & (table["t_land_s"] < 8))
+
+
+def test_sweep_rejects_out_of_range_draws_before_writing(tmp_path):
+    """A normal draw outside a field's range fails before the first chunk (nothing written)."""
+    spec = {"n": 5000, "t1": 10.0, "chunk_size": 100, "params": {"eps": {"dist": "normal", "mean": 0.2, "std": 0.08}}}
+    with pytest.raises(ValueError, match="eps"):
+        jb.sweep(spec, tmp_path / "s", progress=False)
+    assert not (tmp_path / "s").exists()
+    with pytest.raises(ValueError, match="needs a preset"):
+        jb.sweep({"t1": 1.0, "throw": {"speed": 20.0}}, tmp_path / "s", progress=False)
+    with pytest.raises(ValueError, match="preset must be one of"):
+        jb.sweep({"t1": 1.0, "preset": "boomer"}, tmp_path / "s", progress=False)

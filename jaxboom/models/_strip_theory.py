@@ -7,7 +7,8 @@ r = x1 e1 + e e2 moves through the air with (dimensionless, in units of V0)
     v3 = u sin(phi) + (omega1 x1 + omega2 e) sin(g) + (omega1 e - omega2 x1) cos(g)
 
 (its component along e1 is dropped: strip theory). With alpha = beta - atan2(v3, v2),
-|v| = hypot(v2, v3) and (cx, cy) = law(alpha), the element force per unit x1, in units of
+|v| = hypot(v2, v3) and (cx, cy) = law(alpha) (``law.from_velocity``, trig-free for laws of
+sin alpha and cos alpha), the element force per unit x1, in units of
 m V0^2 / l, is mu/2 |v| (-cx v2 - cy v3) e2 + mu/2 |v| (cy v2 - cx v3) e3 and the moment is
 r x f. No small-angle expansion, no restriction on the sign of v2 (reverse flow is allowed if
 the law is meaningful there).
@@ -27,9 +28,8 @@ def element_loads(law, params, u, phi, omega1, omega2, Omega3, x1, g):
     cg, sg = jnp.cos(g), jnp.sin(g)
     v2 = u * jnp.cos(phi) * cg + Omega3 * x1
     v3 = u * jnp.sin(phi) + (omega1 * x1 + omega2 * p.e) * sg + (omega1 * p.e - omega2 * x1) * cg
-    alpha = p.beta - jnp.arctan2(v3, v2)
-    vabs = jnp.hypot(v2, v3)
-    cx, cy = law(alpha, p)
+    vabs = jnp.sqrt(v2 * v2 + v3 * v3)
+    cx, cy = law.from_velocity(v2, v3, vabs, p)
     half_mu_v = 0.5 * p.mu * vabs
     f2 = half_mu_v * (-cx * v2 - cy * v3)
     f3 = half_mu_v * (cy * v2 - cx * v3)

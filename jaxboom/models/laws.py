@@ -31,10 +31,21 @@ __all__ = ["CoefficientLaw", "PaperLaw", "BoundedLaw", "TabulatedPolar"]
 
 
 class CoefficientLaw(eqx.Module):
-    """Base class: ``__call__(alpha, params) -> (cx, cy)``."""
+    """Base class: ``__call__(alpha, params) -> (cx, cy)``.
+
+    The strip and blade models call :meth:`from_velocity` with an element's in-plane air
+    velocity (v2 along the chord line, v3 normal to the disc); its default forms
+    alpha = beta - atan2(v3, v2) and calls the law. A law that is a function of sin(alpha) and
+    cos(alpha) may override it to avoid the trigonometry (see :class:`BoundedLaw`).
+    """
 
     def __call__(self, alpha, params):  # pragma: no cover - abstract
         raise NotImplementedError
+
+    def from_velocity(self, v2, v3, vabs, params):
+        """(cx, cy) of an element whose air velocity is (v2, v3), |v| = vabs."""
+        del vabs
+        return self(params.beta - jnp.arctan2(v3, v2), params)
 
 
 class PaperLaw(CoefficientLaw):
@@ -50,6 +61,21 @@ class BoundedLaw(CoefficientLaw):
     def __call__(self, alpha, params):
         s, c = jnp.sin(alpha), jnp.cos(alpha)
         return params.cx0 + params.cx1 * s * s, params.cy1 * s * c
+
+    def from_velocity(self, v2, v3, vabs, params):
+        """Trig-free: with alpha = beta - theta, theta = atan2(v3, v2),
+
+            |v| sin(alpha) = sin(beta) v2 - cos(beta) v3,   |v| cos(alpha) = cos(beta) v2 + sin(beta) v3,
+
+        so cx and cy need 1 / |v|^2 only (no atan2, sin or cos per element). At |v| = 0 the law
+        gives cx0 and 0 (the force, proportional to |v|, vanishes there anyway).
+        """
+        sb, cb = jnp.sin(params.beta), jnp.cos(params.beta)
+        vs = sb * v2 - cb * v3
+        vc = cb * v2 + sb * v3
+        v2sq = vabs * vabs
+        inv = 1.0 / jnp.where(v2sq > 0, v2sq, 1.0)
+        return params.cx0 + params.cx1 * vs * vs * inv, params.cy1 * vs * vc * inv
 
 
 def _hermite(x, xs, ys, slopes):
