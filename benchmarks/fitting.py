@@ -3,7 +3,9 @@
     python -m benchmarks.fitting [--out benchmarks/results]
 
 Workload (issue "gradient-based fitting"): the paper's flight observed at 200 times over
-tau in [0, 3000] with position noise 0.1 l, cx0, cx1, cy1 started 30% off, float64.
+tau in [0, 3000] with position noise 0.1 l, cx0, cx1, cy1 started 30% off, float64. The fits
+run on the fused engine (the default) and on ``engine="diffrax"``; "new data" is a second fit
+with fresh noise, which reuses the compilation.
 """
 
 import argparse
@@ -38,29 +40,54 @@ def main():
     ts = np.linspace(0.0, 3000.0, 201)[1:]
     start = P.replace(cx0=0.013, cx1=2.8, cy1=6.5)
     res = {}
-    rows = []
-    for opt in ("lbfgs", "lm"):
+    configs = [
+        ("fused", "lm", dict()),
+        ("fused", "lm", dict(rtol=3e-5, atol=3e-8)),
+        ("fused", "lbfgs", dict()),
+        ("diffrax", "lm", dict(rtol=1e-8, atol=1e-10)),
+    ]
+    truth = np.array([0.01, 4.0, 5.0])
+    for engine, opt, tol in configs:
         obs = jb.synthetic_observations(P, S, ts, noise=0.1, seed=1)
-        r, first = _t(lambda o=opt, ob=obs: jb.fit(start, S, ts, ob, optimizer=o))
+        kw = dict(optimizer=opt, engine=engine, **tol)
+        r, first = _t(lambda k=kw, ob=obs: jb.fit(start, S, ts, ob, **k))
         obs2 = jb.synthetic_observations(P, S, ts, noise=0.1, seed=2)
-        r2, again = _t(lambda o=opt, ob=obs2: jb.fit(start, S, ts, ob, optimizer=o))
-        rows.append((opt, first, again, int(r.n_steps), r.message.split(";")[0]))
-        res[f"fit_{opt}"] = dict(first_s=first, again_s=again, n_steps=int(r.n_steps), message=r.message)
+        r2, again = _t(lambda k=kw, ob=obs2: jb.fit(start, S, ts, ob, **k))
+        est = np.array([float(getattr(r2.params, f)) for f in ("cx0", "cx1", "cy1")])
+        sd = np.array([float(r2.stderr[f]) for f in ("cx0", "cx1", "cy1")])
+        name = f"{engine} {opt}" + (f" rtol {tol['rtol']:g}" if tol else "")
+        res[f"fit {name}"] = dict(
+            first_s=first, again_s=again, n_steps=int(r2.n_steps), message=r2.message, z=((est - truth) / sd).tolist()
+        )
         print(
-            f"fit {opt}: first call {first:.1f} s (compile included), new data {again:.1f} s,"
-            f" {int(r.n_steps)} iterations"
+            f"fit [{name}]: first call {first:.1f} s (compile included), new data {again:.2f} s,"
+            f" {int(r2.n_steps)} iterations, (estimate - truth) / stderr = {np.round((est - truth) / sd, 2)}",
+            flush=True,
         )
     clean = jb.synthetic_observations(P, S, ts)
     sets = clean[None] + 0.1 * np.random.default_rng(0).standard_normal((args.batch,) + clean.shape)
-    rb, tb = _t(lambda: jb.fit_batch(start, S, ts, sets, sigma=0.1, optimizer="lm", max_iter=40))
-    res["fit_batch"] = dict(batch=args.batch, wall_s=tb, converged=int(np.sum(rb.converged)))
-    print(f"fit_batch: {args.batch} datasets in {tb:.1f} s (compile included), {int(np.sum(rb.converged))} converged")
+    for engine in ("fused",):
+        rb, tb = _t(lambda e=engine: jb.fit_batch(start, S, ts, sets, sigma=0.1, optimizer="lm", max_iter=40, engine=e))
+        sets2 = clean[None] + 0.1 * np.random.default_rng(1).standard_normal((args.batch,) + clean.shape)
+        rb2, tb2 = _t(
+            lambda e=engine, d=sets2: jb.fit_batch(start, S, ts, d, sigma=0.1, optimizer="lm", max_iter=40, engine=e)
+        )
+        res[f"fit_batch {engine}"] = dict(batch=args.batch, wall_s=tb, again_s=tb2, converged=int(np.sum(rb.converged)))
+        print(
+            f"fit_batch [{engine}]: {args.batch} datasets in {tb:.1f} s (compile included), {tb2:.1f} s on new data,"
+            f" {int(np.sum(rb.converged))} converged",
+            flush=True,
+        )
     # gradient cost relative to one forward flight
     obs = jnp.asarray(clean)
 
     def pos(c, adjoint=None):
         p = P.replace(cx0=c[0], cx1=c[1], cy1=c[2])
         return jb.simulate(p, S, 3000.0, ts=ts, adjoint=adjoint).position
+
+    def pos_fast(c):
+        p = P.replace(cx0=c[0], cx1=c[1], cy1=c[2])
+        return jb.simulate_fast(p, S, 3000.0, ts=ts).position
 
     c0 = jnp.array([0.01, 4.0, 5.0])
     fwd = jax.jit(pos)
@@ -71,6 +98,8 @@ def main():
         ("forward flight", fwd),
         ("reverse-mode gradient", rev),
         ("forward-mode Jacobian (3 columns)", jac),
+        ("fused: forward flight", jax.jit(pos_fast)),
+        ("fused: forward-mode Jacobian (3 columns)", jax.jit(jax.jacfwd(pos_fast))),
     ):
         jax.block_until_ready(fn(c0))
         best = min(_t(lambda f=fn: f(c0))[1] for _ in range(5))

@@ -70,7 +70,7 @@ def test_derivative_on_rows_is_the_models_rhs():
         g = bool(getattr(model, "needs_gamma", False))
         s = st if g else jb.State(**{f: getattr(st, f) for f in jb.State.fields()})
         rows = np.asarray(L.derivative(model, g)(Pr, L.state_rows(s, g, jnp.float64), jnp.zeros(n)))
-        ref = jax.vmap(lambda x: model(0.0, x, P))(s)
+        ref = jax.vmap(lambda x, m=model: m(0.0, x, P))(s)
         for row, f in ((L.U, "u"), (L.PHI, "phi"), (L.W1, "omega1"), (L.W2, "omega2"), (L.W3, "Omega3")):
             np.testing.assert_allclose(rows[row], np.asarray(getattr(ref, f)), rtol=1e-11, atol=1e-14)
         for i, (row, f) in enumerate(((L.X, "X1"), (L.Y, "Y1"), (L.Z, "Z1"))):

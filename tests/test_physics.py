@@ -238,8 +238,9 @@ def test_convergence_to_tight_reference(paper_params, paper_state, reference_100
         tr = jb.simulate(paper_params, paper_state, 1000.0, rtol=rtol, atol=rtol * 1e-2, model=model)
         errs.append(np.linalg.norm(np.asarray(tr.final.position) - ref) / np.linalg.norm(ref))
     assert errs[-1] < 1e-8, errs
-    # error falls with the tolerance (by at least 10x per two decades)
-    assert all(a > 10 * b for a, b in zip(errs[:-1], errs[1:], strict=False)), errs
+    # error falls with the tolerance (by at least 10x per two decades) down to the reference's
+    # own floor (~1e-14: Dopri8 at 1e-13 in float64), where rounding decides
+    assert all(a > 10 * b or b < 1e-13 for a, b in zip(errs[:-1], errs[1:], strict=False)), errs
 
 
 @pytest.mark.slow
