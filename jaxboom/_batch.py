@@ -42,17 +42,9 @@ def batch_size_of(params: Params, state0: State) -> int:
     Every field is either unbatched (a scalar; ``q`` of shape (4,)) or has the same leading
     axis of length B; anything else raises ``ValueError`` naming the fields.
     """
-    p, s = _fields(params, state0)
-    shapes = {f"params.{k}": v for k, v in _leading(p, {}).items()}
-    shapes |= {f"state0.{k}": v for k, v in _leading(s, {"q": 1}).items()}
-    bad = {k: v for k, v in shapes.items() if len(v) > 1}
-    if bad:
-        raise ValueError(f"simulate_batch: fields may have at most one leading batch axis, got {bad}")
-    sizes = {v[0] for v in shapes.values() if v}
-    if len(sizes) > 1:
-        batched = {k: v for k, v in shapes.items() if v}
-        raise ValueError(f"simulate_batch: batched fields disagree on the batch size: {batched}")
-    return sizes.pop() if sizes else 1
+    from ._fused import batch_size
+
+    return batch_size("simulate_batch", params, state0)[0]
 
 
 def broadcast_batch(params: Params, state0: State, start: int, stop: int, size: int) -> tuple[Params, State]:

@@ -28,7 +28,7 @@ import numpy as np
 
 from ._checks import check_field, is_concrete
 from ._engine import METHODS, Config, solve
-from ._engine._layout import QW, QX, QY, QZ, W1, W2, W3, G, U, X, Y, Z
+from ._engine._layout import state_of
 from ._metrics import FlightMetrics
 from ._params import Params
 from ._simulate import Trajectory, check_span
@@ -235,27 +235,11 @@ def simulate_fast(
     return _trajectory(res, ts, n, batched, has_gamma, cfg)
 
 
-def _states(Yr, has_gamma, axis_q):
-    """State of rows Yr (NS, ...) with q stacked on the last axis."""
-    return State(
-        u=Yr[U],
-        phi=Yr[1],
-        omega1=Yr[W1],
-        omega2=Yr[W2],
-        Omega3=Yr[W3],
-        X1=Yr[X],
-        Y1=Yr[Y],
-        Z1=Yr[Z],
-        q=jnp.stack([Yr[QW], Yr[QX], Yr[QY], Yr[QZ]], axis=-1),
-        gamma=Yr[G] if has_gamma else None,
-    )
-
-
 def _trajectory(res, ts, n, batched, has_gamma, cfg) -> Trajectory:
-    final = _states(res["Y"], has_gamma, -1)
+    final = state_of(res["Y"], has_gamma)
     tf, status, steps = res["t"], res["status"], res["steps"]
     if cfg.n_save:
-        saved = _states(res["save"], has_gamma, -1)  # leaves (n, n_save)
+        saved = state_of(res["save"], has_gamma)  # leaves (n, n_save)
         save_ts = jnp.broadcast_to(jnp.asarray(ts, tf.dtype), (n, cfg.n_save))
     else:
         saved = jax.tree_util.tree_map(lambda a: a[:, None], final)
