@@ -73,7 +73,7 @@ def main():
     ap.add_argument("--engine", default="fused", choices=["fused", "diffrax"])
     ap.add_argument("--rtol", type=float, default=3e-5)
     ap.add_argument("--atol", type=float, default=3e-8)
-    ap.add_argument("--preset-n", type=int, default=10_000, help="throws of the tri_long preset sweep (0: skip)")
+    ap.add_argument("--preset-n", type=int, default=1000, help="throws of the tri_long preset sweep (0: skip)")
     ap.add_argument("--out", default="benchmarks/results")
     args = ap.parse_args()
     tol = dict(engine=args.engine, rtol=args.rtol, atol=args.atol)

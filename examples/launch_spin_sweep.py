@@ -37,13 +37,10 @@ def main():
     spins = jnp.linspace(1.3, 2.0, args.n)
     ts = jnp.linspace(0.0, args.t1, 2001)
 
-    @jax.jit
-    def fly(W3):
-        traj = jb.simulate(params, s0.replace(Omega3=W3), args.t1, ts=ts, rtol=1e-7, atol=1e-9)
-        return flight_summary(traj)
-
     t = time.perf_counter()
-    summ = jax.block_until_ready(jax.vmap(fly)(spins))
+    # one fused-engine call for the whole batch: the lanes share one compiled loop
+    traj = jb.simulate_fast(params, s0.replace(Omega3=spins), args.t1, ts=ts, method="dopri5", rtol=1e-7, atol=1e-9)
+    summ = jax.block_until_ready(flight_summary(traj))
     print(f"{args.n} flights to tau={args.t1:g} in {time.perf_counter() - t:.1f} s (compile included)")
     fig, ax = plt.subplots(1, 2, figsize=(11, 4), layout="constrained")
     ax[0].plot(spins, summ.closest_distance, "o-")

@@ -240,7 +240,7 @@ def _run_lbfgs(problem, z0, data, max_iter, gtol, ftol):
 
     hist = jnp.full((max_iter,), jnp.nan, dtype=z0.dtype)
     z, _, k, hist, done = jax.lax.while_loop(cond, body, (z0, opt.init(z0), 0, hist, jnp.array(False)))
-    return z, k, hist, done & _finite(z), None
+    return z, k, hist, done & _finite(z), None, None
 
 
 def _run_adam(problem, z0, data, max_iter, gtol, ftol, learning_rate=0.05):
@@ -259,7 +259,7 @@ def _run_adam(problem, z0, data, max_iter, gtol, ftol, learning_rate=0.05):
 
     hist = jnp.full((max_iter,), jnp.nan, dtype=z0.dtype)
     z, _, k, hist, done = jax.lax.while_loop(cond, body, (z0, opt.init(z0), 0, hist, jnp.array(False)))
-    return z, k, hist, done & _finite(z), None
+    return z, k, hist, done & _finite(z), None, None
 
 
 def _run_lm(problem, z0, data, max_iter, gtol, ftol):
@@ -324,7 +324,113 @@ def _run_lm(problem, z0, data, max_iter, gtol, ftol):
         first=jnp.array(True),
     )
     c = jax.lax.while_loop(cond, body, init)
-    return c["z"], c["k"], c["hist"], c["done"] & c["ok"], c["jac"]
+    return c["z"], c["k"], c["hist"], c["done"] & c["ok"], c["r"], c["jac"]
+
+
+def _res_jac_lanes(problem, Z, data):
+    """Residuals (B, N) and Jacobians dr/dz (B, N, p) of B datasets: every flight of every dataset
+    in one fused-engine call (B x F lanes), three forward-mode tangents for all datasets at once
+    (the datasets are independent, so tangent k moves z_k of every dataset)."""
+    base, state0, ts, obs, weight, theta0, t1 = data
+    B, p = Z.shape
+    F = ts.shape[0]
+
+    def predict(Zb):
+        theta = jax.vmap(lambda z: _from_z(z, problem.kinds, theta0))(Zb)  # (B, p)
+        params = dataclasses.replace(base, **{f: jnp.repeat(theta[:, i], F) for i, f in enumerate(problem.fields)})
+        s = jax.tree_util.tree_map(lambda x: jnp.tile(x, (B,) + (1,) * (jnp.ndim(x) - 1)), state0)
+        pos = simulate_fast(
+            params,
+            s,
+            t1,
+            ts=jnp.tile(ts, (B, 1)),
+            model=problem.model,
+            method=problem.method,
+            rtol=problem.rtol,
+            atol=problem.atol,
+            max_steps=problem.max_steps,
+        ).position
+        return pos.reshape((B, F) + pos.shape[1:])
+
+    basis = jnp.eye(p, dtype=Z.dtype)[:, None, :] * jnp.ones((1, B, 1), Z.dtype)  # (p, B, p)
+    pred, tang = jax.vmap(lambda v: jax.jvp(predict, (Z,), (v,)), out_axes=(None, 0))(basis)
+    r = ((pred - obs) * weight).reshape(B, -1)
+    jac = jnp.moveaxis(tang * weight, 0, -1).reshape(B, -1, p)
+    return r, jac
+
+
+def _run_lm_lanes(problem, z0, data, max_iter, gtol, ftol):
+    """:func:`_run_lm` for B datasets at once, every dataset's flights in the same lanes.
+
+    The same iteration, vectorised over the datasets; a dataset that has stopped keeps its
+    point (its flights still fly, masked). Returns per-dataset arrays with a leading B.
+    """
+    B = data[3].shape[0]
+    p = z0.shape[0]
+    dt = z0.dtype
+    Z0 = jnp.broadcast_to(z0, (B, p))
+    n = jax.eval_shape(lambda z: _res_jac_lanes(problem, z, data)[0], Z0).shape[1]
+    fin = lambda a, axes: jnp.all(jnp.isfinite(a), axis=axes)
+
+    def cond(c):
+        return (c["k"] < max_iter) & ~jnp.all(c["done"])
+
+    def body(c):
+        r_try, jac_try = _res_jac_lanes(problem, c["z_try"], data)
+        f_old = jnp.where(c["first"], jnp.inf, 0.5 * jnp.mean(c["r"] ** 2, axis=1))
+        f_new = 0.5 * jnp.mean(r_try * r_try, axis=1)
+        live = ~c["done"]
+        better = live & fin(r_try, 1) & fin(jac_try, (1, 2)) & (f_new < f_old)
+        z = jnp.where(better[:, None], c["z_try"], c["z"])
+        r = jnp.where(better[:, None], r_try, c["r"])
+        jac = jnp.where(better[:, None, None], jac_try, c["jac"])
+        lam = jnp.where(c["first"] | ~live, c["lam"], jnp.where(better, c["lam"] / 3.0, c["lam"] * 4.0))
+        f_now = jnp.where(better, f_new, f_old)
+        jtj = jnp.einsum("bni,bnj->bij", jac, jac)
+        g = jnp.einsum("bni,bn->bi", jac, r)
+        d = jnp.diagonal(jtj, axis1=1, axis2=2)
+        damp = lam[:, None] * jnp.maximum(d, 1e-12 * jnp.max(d, axis=1, keepdims=True))
+        A = jtj + jax.vmap(jnp.diag)(damp)
+        step = -jnp.linalg.solve(A, g[..., None])[..., 0]
+        pred = (-jnp.sum(g * step, 1) - 0.5 * jnp.einsum("bi,bij,bj->b", step, jtj, step)) / n
+        small_pred = better & (pred <= ftol * f_now)
+        small_grad = jnp.max(jnp.abs(g), axis=1) / n < gtol
+        small_step = jnp.max(jnp.abs(step), axis=1) < 1e-12 * (1 + jnp.max(jnp.abs(z), axis=1))
+        failed_start = c["first"] & ~better
+        stop = small_pred | small_grad | small_step | (lam > 1e12) | failed_start | ~fin(step, 1)
+        done = c["done"] | (live & stop)
+        ok = jnp.where(live, ~failed_start & (lam <= 1e12) & fin(z, 1), c["ok"])
+        hist = c["hist"].at[:, c["k"]].set(jnp.where(live, f_now, jnp.nan))
+        step = jnp.where(fin(step, 1)[:, None] & ~done[:, None], step, 0.0)
+        return dict(
+            z=z,
+            r=r,
+            jac=jac,
+            lam=lam,
+            k=c["k"] + 1,
+            kb=c["kb"] + live,
+            hist=hist,
+            done=done,
+            ok=ok,
+            z_try=z + step,
+            first=jnp.array(False),
+        )
+
+    init = dict(
+        z=Z0,
+        r=jnp.zeros((B, n), dt),
+        jac=jnp.zeros((B, n, p), dt),
+        lam=jnp.full((B,), 1e-3, dt),
+        k=0,
+        kb=jnp.zeros((B,), jnp.int32),
+        hist=jnp.full((B, max_iter), jnp.nan, dtype=dt),
+        done=jnp.zeros((B,), bool),
+        ok=jnp.ones((B,), bool),
+        z_try=Z0,
+        first=jnp.array(True),
+    )
+    c = jax.lax.while_loop(cond, body, init)
+    return c["z"], c["kb"], c["hist"], c["done"] & c["ok"], c["r"], c["jac"]
 
 
 _RUNNERS = {"lbfgs": _run_lbfgs, "adam": _run_adam, "lm": _run_lm}
@@ -332,14 +438,17 @@ _RUNNERS = {"lbfgs": _run_lbfgs, "adam": _run_adam, "lm": _run_lm}
 
 def _core(problem, optimizer, max_iter, gtol, ftol, sigma_given, z0, data):
     """Pure, vmappable: optimise, then Gauss-Newton uncertainty in the physical fields."""
-    z, k, hist, converged, jac_z = _RUNNERS[optimizer](problem, z0, data, max_iter, gtol, ftol)
-    theta = _from_z(z, problem.kinds, data[5])
+    z, k, hist, converged, r, jac_z = _RUNNERS[optimizer](problem, z0, data, max_iter, gtol, ftol)
     if jac_z is None:
-        r, jac = problem.res_jac_theta(theta, data)
-    else:  # the optimiser's last Jacobian, dr/dz, turned into dr/dtheta (diagonal chain rule)
-        r = problem.residuals_theta(theta, data)
-        dtheta_dz = jnp.diag(jax.jacfwd(_from_z)(z, problem.kinds, data[5]))
-        jac = jac_z / dtheta_dz
+        r, jac_z = problem.res_jac(z, data)
+    return _uncertainty(problem, z, k, hist, converged, r, jac_z, data[5], sigma_given)
+
+
+def _uncertainty(problem, z, k, hist, converged, r, jac_z, theta0, sigma_given):
+    """Gauss-Newton covariance at z from the residuals r and the Jacobian dr/dz there."""
+    theta = _from_z(z, problem.kinds, theta0)
+    dtheta_dz = jnp.diag(jax.jacfwd(_from_z)(z, problem.kinds, theta0))
+    jac = jac_z / dtheta_dz  # dr/dtheta (diagonal chain rule)
     n, p = jac.shape
     rss = jnp.sum(r * r)
     s2 = jnp.where(sigma_given, 1.0, rss / max(n - p, 1))
@@ -367,6 +476,10 @@ _core_jit = eqx.filter_jit(_core)
 
 
 def _core_batch(problem, optimizer, max_iter, gtol, ftol, sigma_given, z0, data):
+    if optimizer == "lm" and problem.engine == "fused":  # every dataset's flights in one set of lanes
+        z, k, hist, converged, r, jac_z = _run_lm_lanes(problem, z0, data, max_iter, gtol, ftol)
+        one = lambda *a: _uncertainty(problem, *a, data[5], sigma_given)
+        return jax.vmap(one)(z, k, hist, converged, r, jac_z)
     axes = (None, None, None, 0, None, None, None)
     return jax.vmap(lambda d: _core(problem, optimizer, max_iter, gtol, ftol, sigma_given, z0, d), in_axes=(axes,))(
         data
@@ -503,8 +616,8 @@ def fit(
     max_iter: int = 100,
     gtol: float = 1e-10,
     ftol: float = 1e-12,
-    rtol: float = 1e-6,
-    atol: float = 1e-9,
+    rtol: float = 3e-5,
+    atol: float = 3e-8,
     max_steps: int = 200_000,
     engine: str = "fused",
     method: str = "kencarp4",
@@ -525,8 +638,11 @@ def fit(
             flights per fit), ``"lbfgs"`` (optax L-BFGS + zoom line search) or ``"adam"`` (optax).
         max_iter, gtol, ftol: iteration limit; stop when max |grad| < gtol or the relative
             decrease of the objective is below ftol.
-        rtol, atol, max_steps: simulation tolerances (the defaults of :func:`jaxboom.simulate_fast`:
-            final positions within about 1e-8 relative of a tight reference on the paper's flight).
+        rtol, atol, max_steps: simulation tolerances. The defaults (3e-5, 3e-8, with KenCarp4) keep
+            final positions within 1e-7 relative of a Dopri8 reference on the paper's flights
+            (``BENCHMARKS.md``): 5e-5 l on a 500 l flight, far below any tracking noise, and the
+            fit of ``benchmarks/fitting.py`` gives the same estimates to 0.01 standard errors as
+            at 1e-6 in 42% of the time. Tighten them for noise-free data.
         engine: ``"fused"`` (:func:`jaxboom.simulate_fast`, the default) or ``"diffrax"``
             (:func:`jaxboom.simulate` with ``diffrax.ForwardMode``, the reference).
         method: the fused engine's method, ``"kencarp4"`` (default) or ``"dopri5"``.
@@ -646,8 +762,8 @@ def fit_batch(
     max_iter: int = 50,
     gtol: float = 1e-10,
     ftol: float = 1e-12,
-    rtol: float = 1e-6,
-    atol: float = 1e-9,
+    rtol: float = 3e-5,
+    atol: float = 3e-8,
     max_steps: int = 200_000,
     engine: str = "fused",
     method: str = "kencarp4",
