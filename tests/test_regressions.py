@@ -65,3 +65,16 @@ def test_sweep_leaves_the_callers_x64_setting_alone(tmp_path):
     import pyarrow.parquet as pq
 
     assert pq.read_table(tmp_path / "sweep.parquet").schema.field("u_final").type == "double"
+
+
+def test_fit_with_a_model_holding_arrays():
+    """fit(model=Strip(law=TabulatedPolar(...))) raised "Non-hashable static arguments": the model
+    was a static field of the hashed problem. It is traced now."""
+    P, S = jb.Params.paper(), jb.State.paper()
+    law = jb.models.TabulatedPolar.from_law(jb.models.BoundedLaw(), P, n=37)
+    model = jb.models.Strip(law=law, n_span=2, n_gamma=8)
+    ts = np.linspace(0.0, 100.0, 21)[1:]
+    obs = np.asarray(jb.simulate_fast(P, S, 100.0, ts=ts, model=model, rtol=1e-10, atol=1e-12).position)
+    res = jb.fit(P.replace(beta=0.03), S, ts, obs, fit=("beta",), model=model, sigma=1e-3)
+    assert bool(res.converged), res.message
+    assert abs(float(res.params.beta) - float(P.beta)) < 1e-5
