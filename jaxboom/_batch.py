@@ -18,16 +18,6 @@ from ._state import State
 __all__ = ["simulate_batch", "batch_size_of", "broadcast_batch"]
 
 
-def _leading(tree, core_dims):
-    """{leaf path: leading batch shape} of a Params/State with ``core_dims`` trailing dims per field."""
-    out = {}
-    for name, value in tree.items():
-        shape = np.shape(value)
-        core = core_dims.get(name, 0)
-        out[name] = shape[: len(shape) - core] if core else shape
-    return out
-
-
 def _fields(params: Params, state0: State) -> tuple[dict, dict]:
     p = {f: getattr(params, f) for f in Params.fields()}
     s = {f: getattr(state0, f) for f in State.fields()}

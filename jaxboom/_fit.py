@@ -188,10 +188,6 @@ class _Problem(eqx.Module):
         jac, r = jax.jacfwd(lambda zz: (self.residuals(zz, data),) * 2, has_aux=True)(z)
         return r, jac
 
-    def res_jac_theta(self, theta, data):
-        jac, r = jax.jacfwd(lambda th: (self.residuals_theta(th, data),) * 2, has_aux=True)(theta)
-        return r, jac
-
 
 def _objective(problem: _Problem):
     """1/2 mean(r^2) with a forward-mode backward pass (J^T r / N)."""

@@ -120,7 +120,7 @@ def test_ground_event_with_saves_and_per_flight_times():
     assert _rel(fast.position[1], ref1.position) < 1e-7
 
 
-def test_metrics_match_flight_summary(reference_1000):
+def test_metrics_match_flight_summary():
     """On-the-fly metrics against flight_summary of a densely saved flight."""
     t1 = 9000.0
     ts = jnp.linspace(0.0, t1, 9001)
