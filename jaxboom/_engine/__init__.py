@@ -28,7 +28,7 @@ from ._layout import PARAM_FIELDS, derivative, param_rows, state_rows
 from ._loop import Config, initial_step, solve_block
 from ._tableaus import TABLEAUS
 
-__all__ = ["Config", "solve", "METHODS"]
+__all__ = ["Config", "solve", "solve_body", "METHODS"]
 
 METHODS = tuple(TABLEAUS)
 _J = PARAM_FIELDS.index("J")
@@ -65,6 +65,38 @@ def solve(model, params, state0, t0, t1, ts, wind, dt0, n: int, cfg: Config) -> 
 
     def block(P_, Y_, d_, ts_):
         return solve_block(f, J_of, P_, Y_, d_, ts_, t0, t1, cfg)
+
+    if cfg.devices <= 1:
+        return block(P, Y0, dt0s, tsa)
+    return _sharded(block, P, Y0, dt0s, tsa, cfg)
+
+
+@eqx.filter_jit
+def solve_body(model, state0, t0, t1, ts, wind, dt0, n: int, cfg: Config) -> dict:
+    """Fly ``n`` flights of a full-rigid-body model (:mod:`._body_layout`); as :func:`solve`.
+
+    ``state0``: a :class:`jaxboom._body.BodyState` (leaves (3,)/(4,) or (n, 3)/(n, 4)); ``wind``
+    (3,) or (n, 3) in m/s.
+    """
+    from . import _body_layout as BL
+
+    dtype = jnp.result_type(jnp.asarray(state0.velocity).dtype, float)
+    Y0 = _batch(BL.state_rows(state0, dtype), n)
+    P = _batch(jnp.moveaxis(jnp.asarray(wind, dtype), -1, 0), n)
+    t0 = jnp.asarray(t0, dtype)
+    t1 = jnp.asarray(t1, dtype)
+    f = BL.derivative(model)
+    if dt0 is None:
+        dt0s = jax.lax.stop_gradient(initial_step(f, P, Y0, t0, t1 - t0, cfg))
+    else:
+        dt0s = jnp.full(n, dt0, dtype)
+    if cfg.n_save:
+        tsa = jnp.broadcast_to(jnp.asarray(ts, dtype), (n, cfg.n_save))
+    else:
+        tsa = jnp.zeros((n, 1), dtype)
+
+    def block(P_, Y_, d_, ts_):
+        return solve_block(f, None, P_, Y_, d_, ts_, t0, t1, cfg)
 
     if cfg.devices <= 1:
         return block(P, Y0, dt0s, tsa)

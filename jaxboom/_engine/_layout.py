@@ -17,6 +17,8 @@ the model components, as in :func:`jaxboom.simulate`.
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -40,6 +42,27 @@ def n_rows(has_gamma: bool) -> int:
 def norm_rows(has_gamma: bool) -> np.ndarray:
     rows = [U, PHI, W1, W2, W3, X, Y, Z, QW, QX, QY, QZ] + ([G] if has_gamma else [])
     return np.asarray(rows)
+
+
+class Layout(NamedTuple):
+    """What the loop needs to know about a row layout (static)."""
+
+    n_rows: int
+    norm: tuple  # rows in the error norm
+    pos: tuple  # (height, horizontal 1, horizontal 2) rows
+    speed: object  # Y -> (lanes,) speed, for the stall test
+    imex: bool  # whether the gyroscopic IMEX split (rows W1, W2, W3) applies
+
+
+def layout(name: str, has_gamma: bool = False) -> Layout:
+    """The semi-body layout (``"semi"``, above) or the full body's (``"body"``, :mod:`._body_layout`)."""
+    if name == "semi":
+        return Layout(n_rows(has_gamma), tuple(norm_rows(has_gamma).tolist()), (X, Y, Z), lambda Y_: Y_[U], True)
+    if name == "body":
+        from ._body_layout import LAYOUT
+
+        return LAYOUT
+    raise ValueError(f"unknown layout {name!r}")
 
 
 def params_of(P) -> tuple[Params, tuple]:

@@ -30,8 +30,9 @@ from typing import NamedTuple
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 
-from ._layout import W1, W2, W3, U, X, Y, Z, n_rows, norm_rows
+from ._layout import W1, W2, W3, layout
 from ._tableaus import TABLEAUS, Additive, Explicit
 
 __all__ = ["Config", "solve_block", "initial_step"]
@@ -55,6 +56,7 @@ class Config(NamedTuple):
     n_save: int  # 0: no saves
     metrics: bool
     devices: int
+    layout: str = "semi"  # "semi" (the paper's semi-body rows) | "body" (the full rigid body)
 
 
 def _combine(Ya, h, coefs, ks):
@@ -133,7 +135,7 @@ def _hermite(y0, y1, f0, f1, h, s):
 
 def initial_step(f, P, Y0, t0, t_span, cfg: Config):
     """Hairer, Norsett & Wanner (1993), sec. II.4, vectorised over the columns."""
-    rows = norm_rows(cfg.has_gamma)
+    rows = np.asarray(layout(cfg.layout, cfg.has_gamma).norm)
     order = TABLEAUS[cfg.method].order
     sc = cfg.atol + cfg.rtol * jnp.abs(Y0[rows])
     f0 = f(P, Y0, t0)
@@ -162,16 +164,21 @@ class _Metrics(NamedTuple):
     cz: jax.Array
 
 
-def _metrics_init(Y0, t0):
-    z = jnp.zeros_like(Y0[U])
+def _metrics_init(Y0, t0, pos):
+    X, Y, Z = pos
+    z = jnp.zeros_like(Y0[X])
     inf = jnp.full_like(z, jnp.inf)
     return _Metrics(Y0[X], t0 + z, z, jnp.zeros(z.shape, bool), t0 + z, z, inf, t0 + z, Y0[X], Y0[Y], Y0[Z])
 
 
-def _metrics_update(m: _Metrics, accept, launch, Ya, Y1, t, h):
-    """Fold one accepted step [t, t + h] from Ya to Y1 into the running metrics."""
-    r0 = [Ya[i] - launch[j] for j, i in enumerate((X, Y, Z))]
-    r1 = [Y1[i] - launch[j] for j, i in enumerate((X, Y, Z))]
+def _metrics_update(m: _Metrics, accept, launch, Ya, Y1, t, h, pos):
+    """Fold one accepted step [t, t + h] from Ya to Y1 into the running metrics.
+
+    ``pos`` = (height, horizontal, horizontal) rows; the metrics' points are in that order.
+    """
+    X = pos[0]
+    r0 = [Ya[i] - launch[j] for j, i in enumerate(pos)]
+    r1 = [Y1[i] - launch[j] for j, i in enumerate(pos)]
     d0 = sum(a * a for a in r0)
     d1 = sum(a * a for a in r1)
     higher = accept & (Y1[X] > m.top)
@@ -204,9 +211,10 @@ def _metrics_update(m: _Metrics, accept, launch, Ya, Y1, t, h):
     )
 
 
-def _metrics_finish(m: _Metrics, launch, Ya, t):
+def _metrics_finish(m: _Metrics, launch, Ya, t, pos):
     """A flight that never turned: its end point stands for the turn and the closest return."""
-    d = jnp.sqrt(sum((Ya[i] - launch[j]) ** 2 for j, i in enumerate((X, Y, Z))))
+    X, Y, Z = pos
+    d = jnp.sqrt(sum((Ya[i] - launch[j]) ** 2 for j, i in enumerate(pos)))
     keep = m.turned
     pick = lambda old, new: jnp.where(keep, old, new)
     return m._replace(
@@ -228,8 +236,13 @@ def solve_block(f, J_of, Pall, Y0all, dt0all, ts_all, t0, t1, cfg: Config):
     Returns a dict of output arrays with the flight axis last (states) or first (the rest).
     """
     step, order = _stepper(cfg.method)
-    rows = norm_rows(cfg.has_gamma)
-    ns = n_rows(cfg.has_gamma)
+    lay = layout(cfg.layout, cfg.has_gamma)
+    if not lay.imex and not isinstance(TABLEAUS[cfg.method], Explicit):
+        raise ValueError(f"method {cfg.method!r} needs the semi-body layout; use an explicit method")
+    rows = np.asarray(lay.norm)
+    ns = lay.n_rows
+    pos = lay.pos
+    X = pos[0]
     rtol, atol = cfg.rtol, cfg.atol
     n = Y0all.shape[1]
     lanes = min(cfg.lanes, n)
@@ -247,7 +260,7 @@ def solve_block(f, J_of, Pall, Y0all, dt0all, ts_all, t0, t1, cfg: Config):
     if n_save:
         out["save"] = jnp.full((ns, n + 1, n_save), inf, dtype)
     if cfg.metrics:
-        out["metrics"] = _Metrics(*(jnp.zeros(n + 1, a.dtype) for a in _metrics_init(Y0all[:, :1], t0 + zf[:1])))
+        out["metrics"] = _Metrics(*(jnp.zeros(n + 1, a.dtype) for a in _metrics_init(Y0all[:, :1], t0 + zf[:1], pos)))
     carry = dict(
         t=zf + t0,
         h=dt0all[:lanes],
@@ -263,8 +276,8 @@ def solve_block(f, J_of, Pall, Y0all, dt0all, ts_all, t0, t1, cfg: Config):
     if n_save:
         carry["j"] = zi
     if cfg.metrics:
-        carry["m"] = _metrics_init(Y0all[:, :lanes], t0 + zf)
-        carry["launch"] = Y0all[X : Z + 1, :lanes]
+        carry["m"] = _metrics_init(Y0all[:, :lanes], t0 + zf, pos)
+        carry["launch"] = Y0all[np.asarray(pos), :lanes]
 
     def next_save_time(idx, j):
         g = jnp.clip(idx, 0, n - 1)
@@ -283,7 +296,7 @@ def solve_block(f, J_of, Pall, Y0all, dt0all, ts_all, t0, t1, cfg: Config):
         h_prop = c["h"]
         hit = h_prop >= t_target - t
         h = jnp.where(hit, t_target - t, h_prop)
-        Y1, err, f0, f1 = step(fl, Ya, t, h, J_of(P))
+        Y1, err, f0, f1 = step(fl, Ya, t, h, None if J_of is None else J_of(P))
         sc = atol + rtol * jnp.maximum(jnp.abs(Ya[rows]), jnp.abs(Y1[rows]))
         e = jax.lax.stop_gradient(jnp.sqrt(jnp.mean((err[rows] / sc) ** 2, axis=0)))
         finite = jnp.isfinite(e) & jnp.all(jnp.isfinite(Y1), axis=0)
@@ -335,14 +348,14 @@ def solve_block(f, J_of, Pall, Y0all, dt0all, ts_all, t0, t1, cfg: Config):
 
             j, o["save"] = jax.lax.while_loop(s_cond, s_body, (j, o["save"]))
         if cfg.metrics:
-            new["m"] = _metrics_update(c["m"], accept, c["launch"], Ya, Y1, t, h)
+            new["m"] = _metrics_update(c["m"], accept, c["launch"], Ya, Y1, t, h, pos)
         t = jnp.where(accept, t_new, t)
         Ya = jnp.where(accept, Y1, Ya)
         n_try = c["n_try"] + active
         n_acc = c["n_acc"] + accept
         n_bad = c["n_bad"] + (active & ~finite)
         done = accept & hit & (t_target >= t1)
-        stalled = accept & (Ya[U] < cfg.u_min)
+        stalled = accept & (lay.speed(Ya) < cfg.u_min)
         failed = n_bad > _MAX_NONFINITE
         maxed = n_try >= cfg.max_steps
         status = jnp.full(lanes, COMPLETED, jnp.int32)
@@ -357,7 +370,7 @@ def solve_block(f, J_of, Pall, Y0all, dt0all, ts_all, t0, t1, cfg: Config):
         o["status"] = o["status"].at[slot].set(status)
         o["steps"] = o["steps"].at[slot].set(n_acc)
         if cfg.metrics:
-            fin = _metrics_finish(new["m"], c["launch"], Ya, t)
+            fin = _metrics_finish(new["m"], c["launch"], Ya, t, pos)
             o["metrics"] = _Metrics(*(buf.at[slot].set(v) for buf, v in zip(o["metrics"], fin, strict=True)))
         # refill the finished lanes with the next pending flights
         new_idx = c["next"] + jnp.cumsum(finished.astype(jnp.int32)) - 1
@@ -379,9 +392,9 @@ def solve_block(f, J_of, Pall, Y0all, dt0all, ts_all, t0, t1, cfg: Config):
         if n_save:
             new["j"] = jnp.where(take, 0, j)
         if cfg.metrics:
-            fresh = _metrics_init(Y0g, t0 + zf)
+            fresh = _metrics_init(Y0g, t0 + zf, pos)
             new["m"] = _Metrics(*(jnp.where(take, a, b) for a, b in zip(fresh, new["m"], strict=True)))
-            new["launch"] = jnp.where(take, Y0g[X : Z + 1], c["launch"])
+            new["launch"] = jnp.where(take, Y0g[np.asarray(pos)], c["launch"])
         return new
 
     c = jax.lax.while_loop(cond, body, carry)

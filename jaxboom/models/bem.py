@@ -1,0 +1,212 @@
+"""The general blade-element model (``BladeElement``): any planform, full-circle polars, inflow.
+
+The loads of a :class:`~jaxboom.Boomerang` (geometry, mass, polar) in air of density ``rho``,
+summed over its blade elements (:meth:`Boomerang.elements`), in body axes:
+
+1. **Element flow.** An element at p moves at u = v_b + omega x p (v_b the body's velocity
+   relative to the air, body axes). The air meets it at w = -u + v_i n_z, v_i the induced
+   velocity below. The spanwise part of w is dropped: with the section frame (c aft chord,
+   e span, n lift-side normal), w_c = w . c, w_n = w . n, |w|^2 = w_c^2 + w_n^2 and the
+   angle of attack is alpha = atan2(w_n, w_c) (full circle: reverse flow has |alpha| > 90 deg).
+2. **Section loads** per unit span, from the polar (linear interpolation, differentiable):
+   dF = 1/2 rho chord |w| (cl (-w_n c + w_c n) + cd (w_c c + w_n n)), i.e. lift normal to the
+   section flow and drag along it; the section moment 1/2 rho chord^2 |w|^2 cm about n x c
+   (nose up positive), switched by ``pitching_moment``. The body moment is sum p x dF + dM.
+3. **Induced velocity** (``inflow``). Momentum theory (Glauert): the mean v solves
+   v = T / (2 rho S sqrt(V_d^2 + (V_n - v)^2)), T = F . z the aerodynamic force along the spin
+   axis (a function of v itself), S the disc area, V_d and V_n the in-plane and normal parts of
+   the air velocity -v_b. It is solved consistently at every evaluation by Newton's method on
+   G(v) = 2 rho S v sqrt(V_d^2 + (V_n - v)^2) - T(v) from v = 0 (``inflow_iterations`` steps,
+   dT/dv by forward-mode AD; no value is lagged from an earlier step), then
+   - ``"momentum"``: the disc pushes the air opposite to its thrust, v_i = -v (1 + kx g),
+     g = (p . w_hat) / length the element's fore-and-aft position (w_hat the in-plane air flow
+     direction: the inflow is largest at the rear of the disc);
+   - ``"source"``: the convention of SmartBoomerangRepo, v_i = +v (1 + kx (r / length)
+     cos(lambda + psi_k)), lambda the azimuth of v_b in the disc plane, psi_k the blade's: the
+     velocity is added along the thrust, which raises the lift. A reproduction option only;
+   - ``"none"``.
+4. **Tip loss** (``tip_loss``): Prandtl's F = (2 / pi) arccos(exp(-f)), f = (N / 2) (1 - x) /
+   (x |alpha|), x = r / length, on the whole element load (``"all"``), on its chordwise
+   (in-plane) force only (``"in_plane"``, the source's placement), or ``"none"``.
+
+The rigid body is :func:`jaxboom._body.body_rates`: a general inertia tensor, gravity ``g``.
+Defaults: momentum inflow, kx = 1.5, no tip loss, pitching moment on, 12 Gauss points per blade.
+"""
+
+from __future__ import annotations
+
+import math
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+
+from .._body import BodyState, air_velocity_body, body_rates
+from .._boomerang import Boomerang
+
+__all__ = ["BladeElement", "INFLOWS", "TIP_LOSSES"]
+
+INFLOWS = ("momentum", "source", "none")
+TIP_LOSSES = ("none", "all", "in_plane")
+
+
+class BladeElement(eqx.Module):
+    """General blade-element model of a :class:`~jaxboom.Boomerang` (see the module docstring).
+
+    ``rho`` (kg/m^3) and ``g`` (m/s^2) are the air and gravity; the static fields select the
+    ingredients and the quadrature (``n_elements`` points per blade; ``"gauss"`` or
+    ``"trapezoid"``, which then has ``n_elements`` intervals).
+    """
+
+    boomerang: Boomerang
+    rho: float | jax.Array = 1.225
+    g: float | jax.Array = 9.81
+    kx: float | jax.Array = 1.5
+    inflow: str = eqx.field(static=True, default="momentum")
+    tip_loss: str = eqx.field(static=True, default="none")
+    pitching_moment: bool = eqx.field(static=True, default=True)
+    n_elements: int = eqx.field(static=True, default=12)
+    quadrature: str = eqx.field(static=True, default="gauss")
+    inflow_iterations: int = eqx.field(static=True, default=2)
+
+    def __check_init__(self):
+        if self.inflow not in INFLOWS:
+            raise ValueError(f"BladeElement.inflow must be one of {INFLOWS}, got {self.inflow!r}")
+        if self.tip_loss not in TIP_LOSSES:
+            raise ValueError(f"BladeElement.tip_loss must be one of {TIP_LOSSES}, got {self.tip_loss!r}")
+        if self.quadrature not in ("gauss", "trapezoid"):
+            raise ValueError(f"BladeElement.quadrature must be 'gauss' or 'trapezoid', got {self.quadrature!r}")
+        if not (isinstance(self.n_elements, int) and self.n_elements >= 2):
+            raise ValueError(f"BladeElement.n_elements must be an integer >= 2, got {self.n_elements!r}")
+        if not (isinstance(self.inflow_iterations, int) and self.inflow_iterations >= 1):
+            raise ValueError(f"BladeElement.inflow_iterations must be an integer >= 1, got {self.inflow_iterations!r}")
+
+    # -- loads -------------------------------------------------------------------------------
+
+    def _element_loads(self, el, vb, w, v):
+        """Force and moment (body axes, each a 3-tuple of (...,) arrays) at mean inflow v (...,)."""
+        b = self.boomerang
+        ex = lambda a: jnp.asarray(a)[..., None, None]
+        vb = [ex(a) for a in vb]
+        w = [ex(a) for a in w]
+        p = [el.pos[..., i] for i in range(3)]
+        u = [
+            vb[0] + w[1] * p[2] - w[2] * p[1],
+            vb[1] + w[2] * p[0] - w[0] * p[2],
+            vb[2] + w[0] * p[1] - w[1] * p[0],
+        ]
+        air = [-u[0], -u[1], -u[2]]
+        if self.inflow != "none":
+            vx, vy = vb[0], vb[1]
+            vxy = jnp.sqrt(vx * vx + vy * vy + 1e-30)
+            if self.inflow == "momentum":
+                # in-plane air flow direction -v_b / |v_b|; g = (p . w_hat) / length
+                gfa = -(p[0] * vx + p[1] * vy) / vxy / b.length[:, None]
+                vi = -ex(v) * (1 + self.kx * gfa)
+            else:
+                cl_, sl_ = vx / vxy, vy / vxy
+                cpsi, spsi = el.blade_dir[:, None, 0], el.blade_dir[:, None, 1]
+                vi = ex(v) * (1 + self.kx * el.x * (cl_ * cpsi - sl_ * spsi))
+            air[2] = air[2] + vi
+        c = [el.chord_dir[..., i] for i in range(3)]
+        nrm = [el.normal[..., i] for i in range(3)]
+        wc = sum(a * b_ for a, b_ in zip(air, c, strict=True))
+        wn = sum(a * b_ for a, b_ in zip(air, nrm, strict=True))
+        w2 = wc * wc + wn * wn
+        wabs = jnp.sqrt(w2 + 1e-30)
+        alpha = jnp.arctan2(wn, wc)
+        cl, cd, cm = b.polar(alpha)
+        k = 0.5 * self.rho * el.chord * el.weight  # (nb, n)
+        fc = k * wabs * (-cl * wn + cd * wc)  # chordwise force component
+        fn = k * wabs * (cl * wc + cd * wn)  # normal force component
+        msec = k * el.chord * w2 * cm if self.pitching_moment else None
+        if self.tip_loss != "none":
+            nb = b.n_blades
+            xa = el.x * jnp.abs(alpha)
+            big = xa > 1e-12
+            f = jnp.where(big, 0.5 * nb * (1 - el.x) / jnp.where(big, xa, 1.0), 60.0)
+            e = jnp.minimum(jnp.exp(-jnp.minimum(f, 60.0)), 1 - 1e-12)
+            F = (2 / math.pi) * jnp.arccos(e)
+            fc = fc * F
+            if self.tip_loss == "all":
+                fn = fn * F
+                msec = None if msec is None else msec * F
+        dF = [fc * c[i] + fn * nrm[i] for i in range(3)]
+        dM = [p[1] * dF[2] - p[2] * dF[1], p[2] * dF[0] - p[0] * dF[2], p[0] * dF[1] - p[1] * dF[0]]
+        if msec is not None:
+            a = [nrm[1] * c[2] - nrm[2] * c[1], nrm[2] * c[0] - nrm[0] * c[2], nrm[0] * c[1] - nrm[1] * c[0]]
+            dM = [dM[i] + msec * a[i] for i in range(3)]
+        tot = lambda a: jnp.sum(a, axis=(-2, -1))
+        return tuple(tot(a) for a in dF), tuple(tot(a) for a in dM)
+
+    def inflow_velocity(self, vb, w, el=None):
+        """The mean induced velocity v (m/s, along the thrust's reaction for momentum inflow).
+
+        Newton's method on G(v) = 2 rho S v sqrt(V_d^2 + (V_n - v)^2) - T(v) from v = 0.
+        """
+        el = self.boomerang.elements(self.n_elements, self.quadrature) if el is None else el
+        vb = [jnp.asarray(a) for a in vb]
+        Vd2 = vb[0] ** 2 + vb[1] ** 2
+        Vn = -vb[2]
+        rs = 2 * self.rho * self.boomerang.disc_area
+        T = lambda v_: self._element_loads(el, vb, w, v_)[0][2]
+        v = jnp.zeros_like(Vd2)
+        for _ in range(self.inflow_iterations):
+            Tv, dT = jax.jvp(T, (v,), (jnp.ones_like(v),))
+            D = jnp.sqrt(Vd2 + (Vn - v) ** 2 + 1e-30)
+            G = rs * v * D - Tv
+            dG = rs * (D + v * (v - Vn) / D) - dT
+            dG = jnp.where(dG > 1e-9 * rs, dG, 1e-9 * rs)
+            v = v - G / dG
+        return v
+
+    def loads(self, vb, w):
+        """(force, moment, v): aerodynamic loads in body axes (N, N m) and the mean inflow (m/s).
+
+        ``vb``: the body's velocity relative to the air in body axes, ``w``: the body angular
+        velocity; each a 3-tuple of arrays of one shape (or arrays with a trailing axis 3).
+        """
+        vb, w = _tuple3(vb), _tuple3(w)
+        el = self.boomerang.elements(self.n_elements, self.quadrature)
+        if self.inflow == "none":
+            v = jnp.zeros(jnp.shape(vb[0]))
+        else:
+            v = self.inflow_velocity(vb, w, el)
+        F, M = self._element_loads(el, vb, w, v)
+        return F, M, v
+
+    # -- rigid body ----------------------------------------------------------------------------
+
+    def rates(self, q, v, w, wind):
+        """(acceleration (world), dq/dt, d omega/dt) on components (the engine's rows)."""
+        vb = air_velocity_body(q, v, wind)
+        F, M, _ = self.loads(vb, w)
+        b = self.boomerang
+        return body_rates(b.mass, b.inertia, self.g, q, v, w, F, M)
+
+    def __call__(self, t, state: BodyState, wind=(0.0, 0.0, 0.0)) -> BodyState:
+        """d state / dt of a :class:`BodyState` (unbatched or with leading axes)."""
+        sp = lambda a: tuple(a[..., i] for i in range(a.shape[-1]))
+        wind = jnp.asarray(wind, jnp.result_type(state.velocity))
+        acc, dq, dw = self.rates(
+            sp(state.q), sp(state.velocity), sp(state.omega), sp(jnp.broadcast_to(wind, state.velocity.shape))
+        )
+        return BodyState(
+            position=state.velocity, velocity=jnp.stack(acc, -1), q=jnp.stack(dq, -1), omega=jnp.stack(dw, -1)
+        )
+
+    def power(self, vb, w):
+        """Aerodynamic power (W) in still air: sum of dF . u over the elements plus M_sec . omega.
+
+        Equals F . v_b + M . omega (the loads' power on the rigid body), computed that way.
+        """
+        vb, w = _tuple3(vb), _tuple3(w)
+        F, M, _ = self.loads(vb, w)
+        return sum(F[i] * vb[i] for i in range(3)) + sum(M[i] * w[i] for i in range(3))
+
+
+def _tuple3(a):
+    if isinstance(a, (tuple, list)):
+        return tuple(jnp.asarray(x) for x in a)
+    a = jnp.asarray(a)
+    return tuple(a[..., i] for i in range(3))
