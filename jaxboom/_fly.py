@@ -22,7 +22,7 @@ from ._engine._tableaus import TABLEAUS, Explicit
 from ._metrics import FlightMetrics
 from ._simulate import Status
 
-__all__ = ["Flight", "fly", "BODY_METHODS"]
+__all__ = ["Flight", "fly", "BODY_METHODS", "summarize", "write_csv"]
 
 BODY_METHODS = tuple(k for k, v in TABLEAUS.items() if isinstance(v, Explicit))
 
@@ -198,3 +198,68 @@ def _flight(res, ts, n, batched, cfg) -> Flight:
     if not batched:
         out = jax.tree_util.tree_map(lambda a: a[0], out)
     return out
+
+
+def summarize(flight: Flight, catch_height: float = 1.5) -> dict:
+    """Numbers of one flight saved densely at ``t`` (numpy; SI): what a thrower asks.
+
+    - ``t_end_s``, ``status``; ``far_m`` (largest horizontal distance from the thrower) and
+      ``t_far_s``; ``top_m`` (highest z); ``land_m`` (horizontal distance of the end point);
+    - ``closest_m``, ``t_closest_s``: the closest approach (3-D, to the release point) after
+      the far point, from the samples;
+    - the catch: the last downward crossing of ``catch_height`` after the far point
+      (linear between samples): ``catch_m`` (its horizontal distance from the thrower),
+      ``t_catch_s``, ``catch_speed_mps``; NaN when the flight never comes down through it;
+    - ``release_speed_mps``, ``spin_start_rps``, ``spin_end_rps``.
+    """
+    ok = np.asarray(flight.reached) & np.all(np.isfinite(np.asarray(flight.position)), axis=-1)
+    t = np.asarray(flight.t)[ok]
+    p = np.asarray(flight.position)[ok]
+    v = np.linalg.norm(np.asarray(flight.state.velocity)[ok], axis=-1)
+    spin = np.asarray(flight.state.omega)[ok][:, 2] / (2 * np.pi)
+    horiz = np.hypot(p[:, 0], p[:, 1])
+    i_far = int(np.argmax(horiz))
+    rel = p - p[0]
+    d = np.linalg.norm(rel, axis=-1)
+    i_close = i_far + int(np.argmin(d[i_far:]))
+    out = dict(
+        t_end_s=float(np.asarray(flight.t_end)),
+        status=Status(int(np.asarray(flight.status))).name,
+        far_m=float(horiz[i_far]),
+        t_far_s=float(t[i_far]),
+        top_m=float(p[:, 2].max()),
+        land_m=float(np.hypot(*np.asarray(flight.final.position)[:2])),
+        closest_m=float(d[i_close]),
+        t_closest_s=float(t[i_close]),
+        release_speed_mps=float(v[0]),
+        spin_start_rps=float(abs(spin[0])),
+        spin_end_rps=float(abs(spin[-1])),
+        catch_m=float("nan"),
+        t_catch_s=float("nan"),
+        catch_speed_mps=float("nan"),
+    )
+    z = p[:, 2] - catch_height
+    down = np.nonzero((z[:-1] >= 0) & (z[1:] < 0))[0]
+    down = down[down >= i_far]
+    if down.size:
+        i = int(down[-1])
+        s = z[i] / (z[i] - z[i + 1])
+        pc = p[i] + s * (p[i + 1] - p[i])
+        out.update(
+            catch_m=float(np.hypot(pc[0], pc[1])),
+            t_catch_s=float(t[i] + s * (t[i + 1] - t[i])),
+            catch_speed_mps=float(v[i] + s * (v[i + 1] - v[i])),
+        )
+    return out
+
+
+def write_csv(flight: Flight, path) -> None:
+    """``t_s, x_m, y_m, z_m, speed_mps`` (+ ``vx_mps, vy_mps, vz_mps, spin_rps``) of the saved samples."""
+    ok = np.asarray(flight.reached) & np.all(np.isfinite(np.asarray(flight.position)), axis=-1)
+    t = np.asarray(flight.t)[ok]
+    p = np.asarray(flight.position)[ok]
+    vel = np.asarray(flight.state.velocity)[ok]
+    spin = np.asarray(flight.state.omega)[ok][:, 2] / (2 * np.pi)
+    table = np.column_stack([t, p, np.linalg.norm(vel, axis=-1), vel, spin])
+    header = "t_s,x_m,y_m,z_m,speed_mps,vx_mps,vy_mps,vz_mps,spin_rps"
+    np.savetxt(path, table, delimiter=",", header=header, comments="", fmt="%.9g")

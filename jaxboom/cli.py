@@ -191,7 +191,57 @@ def _sweep(args: argparse.Namespace) -> int:
     return 0
 
 
+def _throw_case(args: argparse.Namespace) -> int:
+    """``jaxboom throw --case FILE``: fly a case file with the general blade-element model."""
+    import json
+
+    import numpy as np
+
+    from ._cases import load_case
+    from ._fly import fly, summarize, write_csv
+    from .plotting import plot_body_flights
+
+    changes = {} if args.inflow is None else dict(inflow=args.inflow)
+    case = load_case(args.case, **changes)
+    over = dict(speed=args.speed, spin=args.spin, layover=args.layover, elevation=args.elevation, height=args.height)
+    over = {k: v for k, v in over.items() if v is not None}
+    if args.direction:
+        over["direction"] = args.direction
+    if args.disc_angle is not None:
+        over["disc_angle"] = args.disc_angle
+    throw = case.throw.replace(**over).validate()
+    t_max = case.t_max if args.max_time is None else args.max_time
+    ts = np.linspace(0.0, t_max, int(round(t_max * 200)) + 1)  # 200 samples per second
+    flight = fly(case.model, throw, t_max, ts=ts, wind=case.wind, rtol=1e-7, atol=1e-7)
+    s = summarize(flight)
+    out = pathlib.Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    write_csv(flight, out / "trajectory.csv")
+    summary = dict(case=case.name, file=str(case.path), inflow=case.model.inflow, throw=throw._asdict(), **s)
+    summary["throw"] = {k: float(v) for k, v in summary["throw"].items()}
+    (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    title = f"{case.name}: {throw.speed:g} m/s, {throw.spin:g} rev/s, layover {throw.layover:g} deg ({case.model.inflow} inflow)"
+    plot_body_flights({case.name: flight}, title=title, path=out / "throw.png")
+    print(title)
+    print(f"  {flight.messages()} after {s['t_end_s']:.2f} s; end point {s['land_m']:.2f} m from the thrower")
+    print(f"  farthest {s['far_m']:.2f} m at {s['t_far_s']:.2f} s; top height {s['top_m']:.2f} m")
+    print(f"  closest return after the far point: {s['closest_m']:.2f} m at {s['t_closest_s']:.2f} s")
+    if np.isfinite(s["catch_m"]):
+        print(
+            f"  down through catch height 1.5 m {s['catch_m']:.2f} m from the thrower at {s['t_catch_s']:.2f} s,"
+            f" {s['catch_speed_mps']:.1f} m/s"
+        )
+    print(f"wrote {out / 'trajectory.csv'}, {out / 'summary.json'}, {out / 'throw.png'}")
+    return 0
+
+
 def _throw(args: argparse.Namespace) -> int:
+    if args.case:
+        return _throw_case(args)
+    if args.disc_angle is not None or args.inflow is not None:
+        raise SystemExit("jaxboom throw: --disc-angle and --inflow need --case (the general blade-element model)")
+    if args.max_time is None:
+        args.max_time = 10.0
 
     import numpy as np
 
@@ -367,7 +417,14 @@ def main(argv: list[str] | None = None) -> int:
     t.add_argument("--cy1", type=float, help="default 4.0")
     t.add_argument("--wind", type=float, default=0.0, help="wind speed, m/s")
     t.add_argument("--wind-from", type=float, default=0.0, help="azimuth the wind blows from, deg (0: from ahead)")
-    t.add_argument("--max-time", type=float, default=10.0, help="longest flight time, s")
+    t.add_argument("--max-time", type=float, default=None, help="longest flight time, s (default 10; a case: its t_max)")
+    t.add_argument(
+        "--case",
+        help="a case file (TOML; or a packaged case name: smartboomerang_4w, azuma_2w) flown with the general"
+        " blade-element model; writes OUT/trajectory.csv, summary.json and throw.png",
+    )
+    t.add_argument("--disc-angle", type=float, default=None, help="with --case: angle of the velocity to the disc, deg")
+    t.add_argument("--inflow", choices=["momentum", "source", "none"], default=None, help="with --case: induced velocity")
     t.add_argument("--n-gamma", type=int, default=64, help="gamma quadrature points of the strip model")
     t.add_argument("--out", default="out")
     t.add_argument("--engine", default="fused", choices=["fused", "diffrax"], help="integrator (default fused)")

@@ -8,7 +8,7 @@ import numpy as np
 
 from ._simulate import Trajectory
 
-__all__ = ["plot_flights"]
+__all__ = ["plot_flights", "plot_body_flights"]
 
 _COLOURS = ("tab:blue", "tab:red", "tab:green", "tab:purple", "tab:orange")
 
@@ -80,6 +80,56 @@ def plot_flights(flights: Mapping[str, Trajectory], *, title: str | None = None,
     for ax in (axu, axw, axp):
         ax.grid(alpha=0.3)
     axu.legend(fontsize=8)
+    if title:
+        fig.suptitle(title)
+    if path is not None:
+        fig.savefig(path, dpi=110)
+    return fig
+
+
+def plot_body_flights(flights, *, title: str | None = None, path=None, catch_height: float = 1.5):
+    """Figures of :class:`jaxboom.Flight` results (SI): top view, side view, speed and spin.
+
+    ``flights``: a mapping label -> Flight (unbatched). The thrower is the star at the origin;
+    the dotted circle in the top view has a 2 m radius. Returns the matplotlib ``Figure``.
+    """
+    import matplotlib
+
+    if matplotlib.get_backend().lower() not in ("agg", "pdf", "svg") and path is not None:
+        matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(1, 3, figsize=(15, 4.8), layout="constrained")
+    th = np.linspace(0, 2 * np.pi, 100)
+    ax[0].plot(2 * np.cos(th), 2 * np.sin(th), ":", color="grey", lw=1)
+    ax[0].plot([0], [0], "k*", ms=12, label="thrower")
+    for k, (label, f) in enumerate(flights.items()):
+        col = _COLOURS[k % len(_COLOURS)]
+        ok = np.asarray(f.reached) & np.all(np.isfinite(np.asarray(f.position)), axis=-1)
+        p = np.asarray(f.position)[ok]
+        t = np.asarray(f.t)[ok]
+        v = np.linalg.norm(np.asarray(f.state.velocity)[ok], axis=-1)
+        spin = np.asarray(f.state.omega)[ok][:, 2] / (2 * np.pi)
+        ax[0].plot(p[:, 1], p[:, 0], color=col, label=label)
+        ax[0].plot([p[-1, 1]], [p[-1, 0]], "x", color=col, ms=9)
+        ax[1].plot(t, p[:, 2], color=col, label=label)
+        ax[2].plot(t, v, color=col, label=f"{label}: speed (m/s)")
+        ax[2].plot(t, np.abs(spin), "--", color=col, label=f"{label}: spin (rev/s)")
+    ax[0].set_xlabel("y, left (m)")
+    ax[0].set_ylabel("x, forward (m)")
+    ax[0].invert_xaxis()
+    ax[0].set_aspect("equal", adjustable="datalim")
+    ax[0].set_title("top view (x: end)")
+    ax[0].legend(fontsize=8)
+    ax[1].axhline(catch_height, ls=":", color="grey", lw=1)
+    ax[1].set_xlabel("time (s)")
+    ax[1].set_ylabel("height z (m)")
+    ax[1].set_title("height")
+    ax[2].set_xlabel("time (s)")
+    ax[2].set_title("speed and spin")
+    ax[2].legend(fontsize=8)
+    for a_ in ax:
+        a_.grid(alpha=0.3)
     if title:
         fig.suptitle(title)
     if path is not None:
