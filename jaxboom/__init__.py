@@ -19,17 +19,25 @@ Public API:
 - :func:`fit`, :func:`fit_batch` -> :class:`FitResult`: coefficients from observed positions
   (optax L-BFGS, Adam, or Levenberg-Marquardt), with Gauss-Newton standard errors;
   :func:`synthetic_observations`, :func:`load_observations`;
+- the general blade-element model (SI units): :class:`Boomerang` (geometry as data),
+  :class:`Polar` / :func:`naca0012`, ``models.BladeElement``, :class:`Throw`, :func:`fly` ->
+  :class:`Flight`, :func:`summarize`, :func:`load_case` (``jaxboom/data/cases``);
 - attitude helpers :func:`quat_from_euler`, :func:`euler_from_quat`, :func:`rotation_matrix`.
 """
 
 from . import models
 from ._attitude import euler_from_quat, quat_from_euler, rotation_matrix
 from ._batch import simulate_batch
+from ._body import BodyState, Throw
+from ._boomerang import Boomerang
+from ._cases import Case, load_case
 from ._fit import FitResult, fit, fit_batch, load_observations, synthetic_observations
+from ._fly import Flight, fly, summarize
 from ._fused import simulate_fast
 from ._metrics import FlightSummary, flight_summary
 from ._params import Params
 from ._physical import PhysicalParams, trajectory_si
+from ._polar import Polar, naca0012
 from ._presets import PRESETS, Preset, preset
 from ._rigid_body import Loads, rigid_body_rhs
 from ._simulate import Status, Trajectory, simulate
@@ -39,6 +47,16 @@ from ._sweep import load_spec, sweep
 __version__ = "0.1.0"
 
 __all__ = [
+    "Boomerang",
+    "Polar",
+    "naca0012",
+    "Throw",
+    "BodyState",
+    "Flight",
+    "fly",
+    "summarize",
+    "Case",
+    "load_case",
     "Params",
     "PhysicalParams",
     "trajectory_si",

@@ -79,6 +79,27 @@ def _rule(n: int, rule: str):
     raise ValueError(f"quadrature must be 'gauss' or 'trapezoid', got {rule!r}")
 
 
+def _check_inertia(I):
+    if not is_concrete(I):
+        return
+    I = np.asarray(I, float)
+    if I.shape != (3, 3) or not np.all(np.isfinite(I)):
+        raise ValueError(f"Boomerang.inertia must be a finite 3x3 tensor, got shape {I.shape}")
+    if not np.allclose(I, I.T, rtol=1e-9, atol=1e-12):
+        raise ValueError("Boomerang.inertia must be symmetric")
+    ev = np.linalg.eigvalsh(I)
+    if ev[0] <= 0:
+        raise ValueError(f"Boomerang.inertia must be positive definite, eigenvalues {ev}")
+    if ev[0] + ev[1] < ev[2] * (1 - 1e-9):
+        import warnings
+
+        warnings.warn(
+            f"Boomerang.inertia has principal moments {ev} with I1 + I2 < I3, which no real body has "
+            "(a flat plate has I1 + I2 = I3); it is flown as given",
+            stacklevel=3,
+        )
+
+
 class Boomerang(eqx.Module):
     """A boomerang of N straight blades (see the module docstring for the geometry).
 
@@ -114,17 +135,7 @@ class Boomerang(eqx.Module):
             check_field("Boomerang", name, getattr(self, name))
         for name in ("sweep", "coning"):
             check_field("Boomerang", name, getattr(self, name), lo=-math.pi / 2, hi=math.pi / 2, hi_open=True)
-        if is_concrete(self.inertia):
-            I = np.asarray(self.inertia, float)
-            if I.shape != (3, 3) or not np.all(np.isfinite(I)):
-                raise ValueError(f"Boomerang.inertia must be a finite 3x3 tensor, got shape {I.shape}")
-            if not np.allclose(I, I.T, rtol=1e-9, atol=1e-12):
-                raise ValueError("Boomerang.inertia must be symmetric")
-            ev = np.linalg.eigvalsh(I)
-            if ev[0] <= 0:
-                raise ValueError(f"Boomerang.inertia must be positive definite, eigenvalues {ev}")
-            if ev[0] + ev[1] < ev[2] * (1 - 1e-9):
-                raise ValueError(f"Boomerang.inertia violates the triangle inequality of a real body: {ev}")
+        _check_inertia(self.inertia)
 
     @property
     def n_blades(self) -> int:
@@ -202,6 +213,7 @@ class Boomerang(eqx.Module):
                 raise ValueError(f"Boomerang: the tip weights ({n} x {tip_mass} kg) must weigh less than the mass")
             cg, I = proto.mass_properties(tip_mass)
         else:
+            _check_inertia(inertia)
             cg, I = jnp.zeros(3), jnp.asarray(inertia, float)
         if centre:
             proto = eqx.tree_at(lambda m: m.root, proto, proto.root - cg)

@@ -417,14 +417,18 @@ def main(argv: list[str] | None = None) -> int:
     t.add_argument("--cy1", type=float, help="default 4.0")
     t.add_argument("--wind", type=float, default=0.0, help="wind speed, m/s")
     t.add_argument("--wind-from", type=float, default=0.0, help="azimuth the wind blows from, deg (0: from ahead)")
-    t.add_argument("--max-time", type=float, default=None, help="longest flight time, s (default 10; a case: its t_max)")
+    t.add_argument(
+        "--max-time", type=float, default=None, help="longest flight time, s (default 10; a case: its t_max)"
+    )
     t.add_argument(
         "--case",
         help="a case file (TOML; or a packaged case name: smartboomerang_4w, azuma_2w) flown with the general"
         " blade-element model; writes OUT/trajectory.csv, summary.json and throw.png",
     )
     t.add_argument("--disc-angle", type=float, default=None, help="with --case: angle of the velocity to the disc, deg")
-    t.add_argument("--inflow", choices=["momentum", "source", "none"], default=None, help="with --case: induced velocity")
+    t.add_argument(
+        "--inflow", choices=["momentum", "source", "none"], default=None, help="with --case: induced velocity"
+    )
     t.add_argument("--n-gamma", type=int, default=64, help="gamma quadrature points of the strip model")
     t.add_argument("--out", default="out")
     t.add_argument("--engine", default="fused", choices=["fused", "diffrax"], help="integrator (default fused)")

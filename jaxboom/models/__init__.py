@@ -7,6 +7,9 @@
 - ``strip``: the gamma-averaged strip theory by quadrature, exact alpha and |V_ef|, any
   coefficient law, N wings (:class:`Strip`).
 - ``blade``: no averaging; the blade angle gamma is in the state (:class:`Blade`).
+- ``bem``: :class:`BladeElement`, the general blade-element model of a
+  :class:`jaxboom.Boomerang` (any planform, full rigid body in SI units, full-circle polars,
+  induced velocity, tip loss); it flies with :func:`jaxboom.fly`, not ``simulate``.
 - ``laws``: coefficient laws :class:`PaperLaw`, :class:`BoundedLaw`, :class:`TabulatedPolar`.
 
 ``jaxboom.simulate(model=...)`` takes a name below or any such callable, e.g.
@@ -17,9 +20,10 @@ from __future__ import annotations
 
 from collections.abc import Callable
 
-from . import averaged, blade, laws, printed, strip
+from . import averaged, bem, blade, laws, printed, strip
 from ._base import LoadsModel
 from .averaged import Averaged
+from .bem import BladeElement
 from .blade import Blade
 from .laws import BoundedLaw, CoefficientLaw, PaperLaw, TabulatedPolar
 from .printed import Printed
@@ -30,6 +34,8 @@ __all__ = [
     "printed",
     "strip",
     "blade",
+    "bem",
+    "BladeElement",
     "laws",
     "LoadsModel",
     "Averaged",

@@ -1,0 +1,272 @@
+"""The general blade-element model: geometry, polars, inflow, rigid body and physics checks."""
+
+import math
+
+import diffrax
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+import jaxboom as jb
+from jaxboom._body import BodyState, Throw, initial_state, rotation
+from jaxboom.models import BladeElement
+
+jax.config.update("jax_enable_x64", True)
+
+RNG = np.random.default_rng(7)
+
+
+@pytest.fixture(scope="module")
+def cross():
+    """A uniform four-blade cross (geometry-computed inertia), coning and pitch."""
+    return jb.Boomerang.from_blades(n_blades=4, length=0.25, chord=0.05, mass=0.12, coning=3.0, pitch=2.0)
+
+
+def _random_states(n, scale_v=25.0, scale_w=70.0):
+    vb = RNG.normal(size=(n, 3)) * scale_v / math.sqrt(3)
+    w = RNG.normal(size=(n, 3)) * np.array([3.0, 3.0, scale_w])
+    return jnp.asarray(vb), jnp.asarray(w)
+
+
+# -- geometry and data ------------------------------------------------------------------------
+
+
+def test_uniform_cross_mass_properties_are_the_thin_plate_formulas():
+    m, l, c = 0.12, 0.25, 0.05
+    b = jb.Boomerang.from_blades(n_blades=4, length=l, chord=c, mass=m)
+    cg, I = b.mass_properties()
+    np.testing.assert_allclose(cg, 0.0, atol=1e-15)
+    Izz = m * l * l / 3 + m * c * c / 12  # rods along the span + the strips' chordwise extent
+    np.testing.assert_allclose(np.diag(I), [Izz / 2, Izz / 2, Izz], rtol=1e-12)
+    np.testing.assert_allclose(I - np.diag(np.diag(I)), 0.0, atol=1e-15)
+
+
+def test_tip_weights_and_a_v_move_the_centre_of_mass():
+    v = jb.Boomerang.from_blades(n_blades=2, length=0.3, chord=0.05, mass=0.1, azimuth=[120.0, 240.0])
+    # the CG of a V is on its bisector: the blades were shifted so that the origin is the CG
+    cg, I = v.mass_properties()
+    np.testing.assert_allclose(cg, 0.0, atol=1e-14)
+    np.testing.assert_allclose(v.root[0], [0.075, 0.0, 0.0], atol=1e-12)  # 0.15 cos(60 deg)
+    assert abs(float(I[0, 0]) - float(I[1, 1])) > 0.05 * float(I[1, 1])  # not axisymmetric
+    w = jb.Boomerang.from_blades(n_blades=3, length=0.25, chord=0.05, mass=0.09, tip_mass=0.01)
+    u = jb.Boomerang.from_blades(n_blades=3, length=0.25, chord=0.05, mass=0.09)
+    assert float(w.inertia[2, 2]) > float(u.inertia[2, 2]) * 1.3
+
+
+def test_bad_geometry_and_polars_are_refused():
+    with pytest.raises(ValueError, match="length"):
+        jb.Boomerang.from_blades(n_blades=3, length=-0.2, chord=0.05, mass=0.1)
+    with pytest.raises(ValueError, match="tip weights"):
+        jb.Boomerang.from_blades(n_blades=3, length=0.2, chord=0.05, mass=0.03, tip_mass=0.01)
+    with pytest.raises(ValueError, match="positive definite"):
+        jb.Boomerang.from_blades(n_blades=3, length=0.2, chord=0.05, mass=0.1, inertia=np.diag([1e-3, -1e-3, 3e-3]))
+    with pytest.warns(UserWarning, match="no real body"):
+        jb.Boomerang.from_blades(n_blades=3, length=0.2, chord=0.05, mass=0.1, inertia=np.diag([1e-3, 1e-3, 3e-3]))
+    a = jnp.linspace(-1.0, 1.0, 5)
+    with pytest.raises(ValueError, match="full circle"):
+        jb.Polar(a, a, a, a, a, a)
+    with pytest.raises(ValueError, match="inflow"):
+        BladeElement(jb.Boomerang.from_blades(n_blades=3, length=0.2, chord=0.05, mass=0.1), inflow="upwash")
+
+
+def test_polar_is_the_table_interpolated():
+    p = jb.naca0012()
+    data = np.loadtxt(jb._polar.DATA / "polars" / "naca0012_re50k_cl.csv", delimiter=",", skiprows=1)
+    np.testing.assert_allclose(p(jnp.radians(data[:, 0]))[0], data[:, 1], atol=1e-12)
+    mid = 0.5 * (data[3:5, 0].sum())
+    want = 0.5 * (data[3, 1] + data[4, 1])
+    assert float(p(jnp.radians(mid))[0]) == pytest.approx(want, rel=1e-9)
+
+
+# -- aerodynamics -----------------------------------------------------------------------------
+
+
+def test_induced_velocity_solves_the_momentum_equation(cross):
+    m = BladeElement(cross, inflow="momentum", kx=0.0)
+    vb, w = _random_states(64)
+    vb = vb.at[:, 2].mul(0.2)  # near edgewise flight, where boomerangs fly
+    vbt, wt = tuple(vb.T), tuple(w.T)
+    v = m.inflow_velocity(vbt, wt)
+    F, _ = m._element_loads(cross.elements(m.n_elements, m.quadrature), vbt, wt, v)
+    D = jnp.sqrt(vb[:, 0] ** 2 + vb[:, 1] ** 2 + (-vb[:, 2] - v) ** 2)
+    resid = 2 * m.rho * cross.disc_area * v * D - F[2]
+    assert float(jnp.max(jnp.abs(resid) / (jnp.abs(F[2]) + 1e-3))) < 1e-5
+    assert np.all(np.asarray(v * F[2]) >= 0)  # momentum theory: v has the sign of the thrust
+
+
+@pytest.mark.parametrize("inflow", ["none", "momentum"])
+@pytest.mark.parametrize("tip_loss", ["none", "all"])
+def test_aerodynamics_never_add_energy(cross, inflow, tip_loss):
+    """Power of the loads <= 0 in still air, reverse flow included (no section moment, kx = 0)."""
+    m = BladeElement(cross, inflow=inflow, tip_loss=tip_loss, pitching_moment=False, kx=0.0)
+    vb, w = _random_states(512)
+    P = m.power(tuple(vb.T), tuple(w.T))
+    scale = 0.5 * m.rho * cross.disc_area * (jnp.linalg.norm(vb, axis=1) + 0.25 * jnp.abs(w[:, 2])) ** 3
+    assert float(jnp.max(P / scale)) <= 1e-12
+    assert float(jnp.min(P / scale)) < -1e-4  # and it does dissipate
+
+
+def test_source_inflow_sign_adds_energy(cross):
+    """The source's convention (velocity added along the thrust) feeds power in: documented."""
+    m = BladeElement(cross, inflow="source", pitching_moment=False, kx=0.0)
+    none = BladeElement(cross, inflow="none", pitching_moment=False, kx=0.0)
+    vb, w = _random_states(512)
+    vb = vb.at[:, 2].mul(0.2)
+    P_src = m.power(tuple(vb.T), tuple(w.T))
+    P_none = none.power(tuple(vb.T), tuple(w.T))
+    assert np.all(np.isfinite(np.asarray(P_src)))  # the runaway of the positive feedback is bounded
+    F, _, v = m.loads(tuple(vb.T), tuple(w.T))
+    # the induced velocity's own power is v_i . dF summed: +v T with the source's sign (>= 0),
+    # -v T with momentum theory (<= 0): the source's inflow feeds energy in
+    assert float(jnp.mean(v * F[2] > 0)) > 0.95
+    assert float(jnp.max(P_src)) > 0.0  # and in some states the aerodynamics then do net positive work
+    assert float(jnp.max(P_none)) <= 0.0
+
+
+# -- rigid body -------------------------------------------------------------------------------
+
+
+def _vacuum(inertia):
+    b = jb.Boomerang.from_blades(n_blades=3, length=0.25, chord=0.05, mass=0.1, inertia=inertia)
+    return BladeElement(b, rho=0.0, g=9.81, inflow="none", n_elements=2)
+
+
+def _world_L(model, st):
+    R = np.array(rotation(*np.moveaxis(np.asarray(st.q), -1, 0)))  # (3, 3, n)
+    Iw = np.einsum("ij,nj->ni", np.asarray(model.boomerang.inertia), np.asarray(st.omega))
+    return np.einsum("ijn,nj->ni", R, Iw)
+
+
+def test_vacuum_keeps_angular_momentum_and_energy_of_an_asymmetric_top():
+    I = np.array([[2.0e-3, 2e-4, 0.0], [2e-4, 1.2e-3, 1e-4], [0.0, 1e-4, 3.1e-3]])
+    m = _vacuum(I)
+    st0 = BodyState(
+        jnp.array([0.0, 0.0, 10.0]),
+        jnp.array([5.0, 0.0, 3.0]),
+        jnp.array([1.0, 0.1, -0.2, 0.05]) / 1.0252,
+        jnp.array([3.0, -2.0, 60.0]),
+    )
+    ts = np.linspace(0.0, 1.0, 21)
+    f = jb.fly(m, st0, 1.0, ts=ts, rtol=1e-10, atol=1e-10, stop_at_ground=False)
+    L = _world_L(m, f.state)
+    np.testing.assert_allclose(L, np.broadcast_to(L[0], L.shape), rtol=0, atol=1e-8 * np.linalg.norm(L[0]))
+    E = 0.5 * np.einsum("ni,ij,nj->n", np.asarray(f.state.omega), I, np.asarray(f.state.omega))
+    np.testing.assert_allclose(E, E[0], rtol=1e-8)
+    # the centre of mass falls freely
+    t = np.asarray(f.t)
+    want = np.stack([5.0 * t, 0 * t, 10.0 + 3.0 * t - 0.5 * 9.81 * t * t], -1)
+    np.testing.assert_allclose(np.asarray(f.position), want, atol=1e-8)
+
+
+def test_spin_about_the_intermediate_axis_is_unstable():
+    I = np.diag([1.0e-3, 2.0e-3, 3.0e-3])
+    m = _vacuum(I)
+    q0 = jnp.array([1.0, 0.0, 0.0, 0.0])
+    w_mid = jnp.array([1e-3, 20.0, 1e-3])
+    w_max = jnp.array([1e-3, 1e-3, 20.0])
+    st = BodyState(
+        jnp.zeros((2, 3)) + jnp.array([0, 0, 1.0]), jnp.zeros((2, 3)), jnp.stack([q0, q0]), jnp.stack([w_mid, w_max])
+    )
+    ts = np.linspace(0.0, 3.0, 301)
+    f = jb.fly(
+        BladeElement(m.boomerang, rho=0.0, g=0.0, inflow="none", n_elements=2),
+        st,
+        3.0,
+        ts=ts,
+        rtol=1e-9,
+        atol=1e-9,
+        stop_at_ground=False,
+    )
+    om = np.asarray(f.state.omega)
+    assert om[0, :, 1].min() < -15.0  # the intermediate-axis spin flips (Dzhanibekov)
+    assert om[1, :, 2].min() > 19.99  # the major-axis spin stays
+
+
+def test_engine_matches_diffrax_reference():
+    case = jb.load_case("smartboomerang_4w", n_elements=8, quadrature="gauss")
+    st0 = initial_state(case.throw, 1)
+    ts = np.linspace(0.0, 0.5, 6)
+    f = jb.fly(case.model, case.throw, 0.5, ts=ts, rtol=1e-10, atol=1e-10)
+    sol = diffrax.diffeqsolve(
+        diffrax.ODETerm(lambda t, y, a: case.model(t, y)),
+        diffrax.Dopri8(),
+        0.0,
+        0.5,
+        1e-4,
+        st0,
+        saveat=diffrax.SaveAt(ts=jnp.asarray(ts)),
+        stepsize_controller=diffrax.PIDController(rtol=1e-11, atol=1e-11),
+        max_steps=100_000,
+    )
+    np.testing.assert_allclose(np.asarray(f.position), np.asarray(sol.ys.position), rtol=0, atol=1e-6)
+    np.testing.assert_allclose(np.asarray(f.state.omega), np.asarray(sol.ys.omega), rtol=1e-7, atol=1e-6)
+
+
+# -- throws, mirror, gradients ----------------------------------------------------------------
+
+
+def test_throw_sets_layover_disc_angle_speed_and_spin():
+    th = Throw(speed=25.0, spin=10.0, layover=15.0, disc_angle=4.83, elevation=3.0, direction=30.0, height=1.5)
+    st = initial_state(th)
+    R = np.array(rotation(*np.asarray(st.q)))
+    n = R[:, 2]  # the body z axis (lift side) in the world
+    v = np.asarray(st.velocity)
+    assert math.degrees(math.asin(n[2])) == pytest.approx(15.0, abs=1e-9)
+    assert math.degrees(math.asin(v @ n / np.linalg.norm(v))) == pytest.approx(4.83, abs=1e-9)
+    assert np.linalg.norm(v) == pytest.approx(25.0)
+    assert math.degrees(math.atan2(v[1], v[0])) == pytest.approx(30.0)
+    assert math.degrees(math.asin(v[2] / 25.0)) == pytest.approx(3.0)
+    assert float(st.omega[2]) == pytest.approx(2 * math.pi * 10.0)
+    assert n[1] * math.cos(math.radians(30)) - n[0] * math.sin(math.radians(30)) > 0.9  # the lift side faces left
+    with pytest.raises(ValueError, match="disc_angle"):
+        jb.fly(
+            BladeElement(jb.Boomerang.from_blades(n_blades=3, length=0.2, chord=0.05, mass=0.1)),
+            th.replace(disc_angle=80.0, layover=60.0),
+            1.0,
+        )
+
+
+def test_mirror_image_flies_the_mirror_path():
+    case = jb.load_case("smartboomerang_4w", n_elements=6, quadrature="gauss")
+    right = case.model
+    left = BladeElement(
+        right.boomerang.mirror(),
+        rho=right.rho,
+        g=right.g,
+        inflow="momentum",
+        tip_loss="all",
+        n_elements=6,
+        quadrature="gauss",
+    )
+    right = BladeElement(
+        right.boomerang, rho=right.rho, g=right.g, inflow="momentum", tip_loss="all", n_elements=6, quadrature="gauss"
+    )
+    ts = np.linspace(0.0, 1.5, 7)
+    fr = jb.fly(right, case.throw, 1.5, ts=ts, rtol=1e-9, atol=1e-9)
+    fl = jb.fly(left, case.throw, 1.5, ts=ts, rtol=1e-9, atol=1e-9)
+    assert float(fr.position[-1, 1]) > 3.0  # the right-handed one turns left...
+    mirrored = np.asarray(fl.position) * np.array([1.0, -1.0, 1.0])
+    np.testing.assert_allclose(mirrored, np.asarray(fr.position), atol=1e-6)  # ...and its mirror right
+    np.testing.assert_allclose(np.asarray(fl.state.omega[:, 2]), -np.asarray(fr.state.omega[:, 2]), rtol=1e-7)
+
+
+def test_gradient_of_the_flight_matches_finite_differences():
+    case = jb.load_case("smartboomerang_4w", n_elements=6, quadrature="gauss")
+
+    def end(speed):
+        return jb.fly(case.model, case.throw.replace(speed=speed), 0.4, rtol=1e-10, atol=1e-10).final.position
+
+    g = jax.jacfwd(end)(25.0)
+    h = 1e-3
+    fd = (end(25.0 + h) - end(25.0 - h)) / (2 * h)
+    np.testing.assert_allclose(np.asarray(g), np.asarray(fd), rtol=1e-4, atol=1e-7)
+
+
+def test_case_file_errors_name_the_problem(tmp_path):
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[boomerang]\nmass = 0.1\nn_blades = 3\nblade_length = 0.2\nchord = 0.05\nfoo = 1\n[throw]\n")
+    with pytest.raises(ValueError, match="foo"):
+        jb.load_case(bad)
+    with pytest.raises(FileNotFoundError, match="packaged cases"):
+        jb.load_case(tmp_path / "nope.toml")
