@@ -176,9 +176,22 @@ PRESETS: dict[str, Preset] = {
 }
 
 
-def preset(name: str) -> Preset:
-    """The :class:`Preset` called ``name``: ``"cross"``, ``"tri"``, ``"cross_long"`` or ``"tri_long"``."""
+BODY_PRESETS = ("vee",)
+
+
+def preset(name: str):
+    """The preset called ``name``.
+
+    ``"cross"``, ``"tri"``, ``"cross_long"``, ``"tri_long"``: a :class:`Preset` of the strip
+    model. ``"vee"``: a :class:`jaxboom.Case` of the general blade-element model (``model``,
+    ``throw``, ``t_max``; fly it with :func:`jaxboom.fly`): the Azuma two-blade boomerang and
+    a throw that comes back (``jaxboom/data/cases/vee.toml``, ``docs/blade_element.md``).
+    """
+    if name in BODY_PRESETS:
+        from ._cases import load_case
+
+        return load_case(name)
     try:
         return PRESETS[name]
     except KeyError:
-        raise ValueError(f"unknown preset {name!r}; choose one of {sorted(PRESETS)}") from None
+        raise ValueError(f"unknown preset {name!r}; choose one of {sorted(PRESETS) + list(BODY_PRESETS)}") from None

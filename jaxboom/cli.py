@@ -220,7 +220,10 @@ def _throw_case(args: argparse.Namespace) -> int:
     summary = dict(case=case.name, file=str(case.path), inflow=case.model.inflow, throw=throw._asdict(), **s)
     summary["throw"] = {k: float(v) for k, v in summary["throw"].items()}
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
-    title = f"{case.name}: {throw.speed:g} m/s, {throw.spin:g} rev/s, layover {throw.layover:g} deg ({case.model.inflow} inflow)"
+    title = (
+        f"{case.name}: {throw.speed:g} m/s, {throw.spin:g} rev/s, layover {throw.layover:g} deg"
+        f" ({case.model.inflow} inflow)"
+    )
     plot_body_flights({case.name: flight}, title=title, path=out / "throw.png")
     print(title)
     print(f"  {flight.messages()} after {s['t_end_s']:.2f} s; end point {s['land_m']:.2f} m from the thrower")

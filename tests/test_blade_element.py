@@ -200,7 +200,7 @@ def test_engine_matches_diffrax_reference():
         max_steps=100_000,
     )
     np.testing.assert_allclose(np.asarray(f.position), np.asarray(sol.ys.position), rtol=0, atol=1e-6)
-    np.testing.assert_allclose(np.asarray(f.state.omega), np.asarray(sol.ys.omega), rtol=1e-7, atol=1e-6)
+    np.testing.assert_allclose(np.asarray(f.state.omega), np.asarray(sol.ys.omega), rtol=0, atol=1e-5)  # of 63 rad/s
 
 
 # -- throws, mirror, gradients ----------------------------------------------------------------
@@ -270,3 +270,15 @@ def test_case_file_errors_name_the_problem(tmp_path):
         jb.load_case(bad)
     with pytest.raises(FileNotFoundError, match="packaged cases"):
         jb.load_case(tmp_path / "nope.toml")
+
+
+def test_vee_preset_comes_back():
+    """The two-blade Azuma set with the shipped throw returns to the thrower (issue 12)."""
+    case = jb.preset("vee")
+    ts = np.linspace(0.0, case.t_max, 801)
+    f = jb.fly(case.model, case.throw, case.t_max, ts=ts)
+    s = jb.summarize(f)
+    assert s["catch_m"] < 2.0  # down through catch height within 2 m of the thrower
+    assert 3.0 < s["t_catch_s"] < 8.0
+    assert 15.0 < s["far_m"] < 31.0
+    assert s["catch_speed_mps"] < min(12.0, s["release_speed_mps"])

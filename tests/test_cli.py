@@ -162,3 +162,25 @@ def test_argument_errors_exit_2(argv, message, capsys, tmp_path):
     assert exc.value.code == 2
     assert message in capsys.readouterr().err
     assert not (tmp_path / "x").exists()  # rejected before any work
+
+
+def test_throw_case_writes_the_trajectory_table(tmp_path):
+    """``jaxboom throw --case FILE --out DIR``: the four-wing case flies its loop (issue 12)."""
+    out = tmp_path / "case"
+    buf = io.StringIO()
+    with contextlib.redirect_stdout(buf):
+        rc = jaxboom.cli.main(["throw", "--case", "smartboomerang_4w", "--out", str(out)])
+    assert rc == 0
+    with open(out / "trajectory.csv", newline="") as fh:
+        rows = list(csv.reader(fh))
+    assert rows[0][:5] == ["t_s", "x_m", "y_m", "z_m", "speed_mps"]
+    a = np.array(rows[1:], float)
+    np.testing.assert_allclose(a[0, :5], [0.0, 0.0, 0.0, 1.5, 25.0], atol=1e-12)
+    assert np.all(np.diff(a[:, 0]) > 0)
+    horiz = np.hypot(a[:, 1], a[:, 2])
+    assert 10.0 < horiz.max() < 15.0  # a loop of about a dozen metres
+    assert a[:, 2].max() > 8.0  # it turns left, towards +y
+    assert horiz[-1] < horiz.max() - 4.0  # and comes back towards the thrower
+    s = json.loads((out / "summary.json").read_text())
+    assert s["inflow"] == "source" and s["status"] == "GROUND"
+    assert (out / "throw.png").stat().st_size > 10_000

@@ -85,12 +85,13 @@ def main():
     out = Path(__file__).resolve().parents[1] / "docs" / "ingredients.json"
     out.write_text(json.dumps(rows, indent=2) + "\n")
     print(
-        "\n| change from the case file | flight time (s) | farthest (m) | top (m) | closest return (m) | lands from thrower (m) |"
+        "\n| change from the case file | flight (s) | farthest (m) | top (m) | closest return (m) | lands at (m) |"
     )
     print("|---|---:|---:|---:|---:|---:|")
     for name, s in rows.items():
         print(
-            f"| {name} | {s['t_end_s']:.2f} | {s['far_m']:.1f} | {s['top_m']:.1f} | {s['closest_m']:.1f} | {s['land_m']:.1f} |"
+            f"| {name} | {s['t_end_s']:.2f} | {s['far_m']:.1f} | {s['top_m']:.1f} | {s['closest_m']:.1f} |"
+            f" {s['land_m']:.1f} |"
         )
 
 

@@ -162,6 +162,7 @@ class BladeElement(eqx.Module):
         v = jnp.zeros_like(Vd2)
         (F, M), (dF, _) = jax.jvp(loads, (v,), (jnp.ones_like(v),))
         slope = dF[2]
+        v_prev = v
         for k in range(self.inflow_iterations):
             if k:
                 F_new, M_new = loads(v)
