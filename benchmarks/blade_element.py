@@ -41,8 +41,15 @@ def main():
         ref_case = jb.load_case("smartboomerang_4w", inflow="momentum", n_elements=400, quadrature="trapezoid")
         ref = np.asarray(jb.fly(ref_case.model, ref_case.throw, 1.5, rtol=1e-9, atol=1e-9).final.position)
         print("| rule | points per blade | end-position error at 1.5 s (m) |\n|---|---:|---:|")
-        for rule, n in [("gauss", 4), ("gauss", 8), ("gauss", 12), ("gauss", 24), ("trapezoid", 25),
-                        ("trapezoid", 50), ("trapezoid", 100)]:
+        for rule, n in [
+            ("gauss", 4),
+            ("gauss", 8),
+            ("gauss", 12),
+            ("gauss", 24),
+            ("trapezoid", 25),
+            ("trapezoid", 50),
+            ("trapezoid", 100),
+        ]:
             c = jb.load_case("smartboomerang_4w", inflow="momentum", n_elements=n, quadrature=rule)
             p = np.asarray(jb.fly(c.model, c.throw, 1.5, rtol=1e-9, atol=1e-9).final.position)
             err = float(np.linalg.norm(p - ref))

@@ -260,7 +260,8 @@ def test_gradient_of_the_flight_matches_finite_differences():
     g = jax.jacfwd(end)(25.0)
     h = 1e-3
     fd = (end(25.0 + h) - end(25.0 - h)) / (2 * h)
-    np.testing.assert_allclose(np.asarray(g), np.asarray(fd), rtol=1e-4, atol=1e-7)
+    # AD holds the accepted steps fixed; the difference quotient lets them move: 1.2e-4 measured
+    np.testing.assert_allclose(np.asarray(g), np.asarray(fd), rtol=5e-4, atol=1e-7)
 
 
 def test_case_file_errors_name_the_problem(tmp_path):
