@@ -19,7 +19,7 @@ from ._body import BodyState, Throw, check_throw_geometry, initial_state
 from ._checks import check_field, is_concrete
 from ._engine import Config, solve_body
 from ._engine._tableaus import TABLEAUS, Explicit
-from ._metrics import FlightMetrics
+from ._fused import metrics_of
 from ._simulate import Status
 
 __all__ = ["Flight", "fly", "BODY_METHODS", "summarize", "write_csv"]
@@ -67,11 +67,8 @@ class Flight(eqx.Module):
 def _batch_n(throw_or_state, wind) -> tuple[int, bool]:
     if isinstance(throw_or_state, Throw):
         shapes = {f: np.shape(getattr(throw_or_state, f)) for f in Throw._fields}
-        core = 0
     else:
         shapes = {f: np.shape(getattr(throw_or_state, f))[:-1] for f in BodyState._fields}
-        core = None
-    del core
     if wind is not None:
         shapes["wind"] = np.shape(wind)[:-1]
     bad = {k: v for k, v in shapes.items() if len(v) > 1}
@@ -184,16 +181,7 @@ def _flight(res, ts, n, batched, cfg) -> Flight:
     metrics = None
     if cfg.metrics:
         m = res["metrics"]
-        metrics = FlightMetrics(
-            t_turn=m.t_turn,
-            far_distance=m.far,
-            t_closest=m.t_closest,
-            closest_distance=m.closest,
-            closest_point=jnp.stack([m.cy, m.cz, m.cx], axis=-1),  # rows were (z, x, y)
-            max_height=m.top,
-            t_max_height=m.t_top,
-            max_range=m.max_range,
-        )
+        metrics = metrics_of(m, jnp.stack([m.cy, m.cz, m.cx], axis=-1))  # rows were (z, x, y)
     out = Flight(t=t, state=saved, final=final, t_end=tf, status=res["status"], n_steps=res["steps"], metrics=metrics)
     if not batched:
         out = jax.tree_util.tree_map(lambda a: a[0], out)

@@ -235,6 +235,20 @@ def simulate_fast(
     return _trajectory(res, ts, n, batched, has_gamma, cfg)
 
 
+def metrics_of(m, closest_point) -> FlightMetrics:
+    """The engine's running metrics as :class:`FlightMetrics` (``closest_point`` in the caller's axes)."""
+    return FlightMetrics(
+        t_turn=m.t_turn,
+        far_distance=m.far,
+        t_closest=m.t_closest,
+        closest_distance=m.closest,
+        closest_point=closest_point,
+        max_height=m.top,
+        t_max_height=m.t_top,
+        max_range=m.max_range,
+    )
+
+
 def _trajectory(res, ts, n, batched, has_gamma, cfg) -> Trajectory:
     final = state_of(res["Y"], has_gamma)
     tf, status, steps = res["t"], res["status"], res["steps"]
@@ -252,16 +266,7 @@ def _trajectory(res, ts, n, batched, has_gamma, cfg) -> Trajectory:
     metrics = None
     if cfg.metrics:
         m = res["metrics"]
-        metrics = FlightMetrics(
-            t_turn=m.t_turn,
-            far_distance=m.far,
-            t_closest=m.t_closest,
-            closest_distance=m.closest,
-            closest_point=jnp.stack([m.cx, m.cy, m.cz], axis=-1),
-            max_height=m.top,
-            t_max_height=m.t_top,
-            max_range=m.max_range,
-        )
+        metrics = metrics_of(m, jnp.stack([m.cx, m.cy, m.cz], axis=-1))
     traj = Trajectory(ts=save_ts, state=saved, final=final, t_end=tf, status=status, n_steps=steps, metrics=metrics)
     if not batched:
         traj = jax.tree_util.tree_map(lambda a: a[0], traj)
