@@ -283,3 +283,48 @@ def test_vee_preset_comes_back():
     assert 3.0 < s["t_catch_s"] < 8.0
     assert 15.0 < s["far_m"] < 31.0
     assert s["catch_speed_mps"] < min(12.0, s["release_speed_mps"])
+
+
+# -- the axisymmetric special case ------------------------------------------------------------
+
+
+@pytest.mark.parametrize("n_wings", [3, 4])
+def test_semi_body_strip_loads_are_its_axisymmetric_special_case(n_wings):
+    """Issue 12: the general model, stripped to the paper's ingredients, gives the strip loads.
+
+    The paper's wing (span fraction eps, pressure-centre offset e, setting angle beta, law
+    cx0 + cx1 alpha^2, cy1 alpha) as a :class:`jaxboom.Boomerang`: blades from radius
+    (1 - eps) l to l at azimuths gamma + 2 pi k / N, elements shifted e l ahead, the law
+    tabulated on a 0.02-degree full-circle grid (the offset given in the disc plane, as the
+    paper has it: ``ac_offset`` would follow the pitched chord); no inflow, tip loss, pitching moment or
+    coning. At random semi-body states (u, phi, omega1, omega2, Omega3, gamma), with the body
+    frame taken as the semi-body frame at that instant (velocity V0 u (0, cos phi, sin phi),
+    rates (V0 / l)(omega1, omega2, Omega3)), its force and moment in units of m V0^2 / l and
+    m V0^2 must equal :class:`jaxboom.models.Blade`'s (the same 8 Gauss points per wing).
+    """
+    from jaxboom.models import Blade
+
+    l, c, m, V0, rho = 0.3, 0.05, 0.12, 25.0, 1.2
+    eps, e, beta = 0.8, 0.04, math.radians(3.0)
+    cx0, cx1, cy1 = 0.08, 1.2, 3.6
+    p = jb.Params.paper().replace(eps=eps, e=e, beta=beta, cx0=cx0, cx1=cx1, cy1=cy1, mu=rho * c * l * l / m)
+    a = np.linspace(-math.pi, math.pi, 18001)
+    polar = jb.Polar(jnp.asarray(a), jnp.asarray(cy1 * a), jnp.asarray(a), jnp.asarray(cx0 + cx1 * a * a),
+                     jnp.asarray(a), jnp.zeros_like(jnp.asarray(a)))
+    strip = Blade(n_wings=n_wings, n_span=8)
+    for _ in range(6):
+        u, phi = RNG.uniform(0.3, 1.2), RNG.uniform(-0.5, 0.5)
+        w1, w2, W3, g = RNG.normal(0, 0.05), RNG.normal(0, 0.05), RNG.uniform(0.5, 1.5), RNG.uniform(0, 2 * math.pi)
+        az = math.degrees(g) + np.arange(n_wings) * 360.0 / n_wings
+        cz, sz = np.cos(np.radians(az)), np.sin(np.radians(az))
+        root = (1 - eps) * l * np.stack([cz, sz, 0 * az], -1)
+        ahead = e * l * np.stack([-sz, cz, 0 * az], -1)  # in the disc plane (ac_offset follows the pitched chord)
+        boom = jb.Boomerang.from_blades(n_blades=n_wings, length=eps * l, chord=c, mass=m, azimuth=az, root=root,
+                                        offset=ahead, pitch=math.degrees(beta), polar=polar, centre=False)
+        model = BladeElement(boom, rho=rho, inflow="none", tip_loss="none", pitching_moment=False,
+                             n_elements=8, quadrature="gauss")
+        F, M, _ = model.loads((0.0, V0 * u * math.cos(phi), V0 * u * math.sin(phi)), (V0 / l * w1, V0 / l * w2, V0 / l * W3))
+        ref = strip.loads(p, u, phi, w1, w2, W3, g)
+        got = np.array([*F, *M]) / np.array([m * V0**2 / l] * 3 + [m * V0**2] * 3)
+        want = np.array(ref)
+        np.testing.assert_allclose(got, want, rtol=1e-5, atol=1e-6 * np.abs(want).max())
