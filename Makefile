@@ -18,7 +18,7 @@ demo: $(STAMP)
 
 ## test: the whole suite (slow tail included), 2 workers
 test: $(STAMP)
-	$(PY) -m pytest -n 2 --dist loadfile
+	$(PY) -m pytest -n 2 --dist loadfile --durations=20
 
 ## test-fast: skip tests marked slow
 test-fast: $(STAMP)

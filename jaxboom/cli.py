@@ -238,9 +238,25 @@ def _throw_case(args: argparse.Namespace) -> int:
     return 0
 
 
+#: the boomerang ``jaxboom throw`` flies when no flag names a strip-model boomerang (issue 12)
+DEFAULT_THROW_CASE = "vee"
+_STRIP_FLAGS = ("preset", "mass", "radius", "chord", "span_fraction", "inertia", "pitch", "offset", "n_wings",
+                "cx0", "cx1", "cy1", "n_gamma", "engine")
+
+
 def _throw(args: argparse.Namespace) -> int:
+    strip = any(getattr(args, k) is not None for k in _STRIP_FLAGS)
+    if not args.case and not strip and not args.wind:
+        args.case = DEFAULT_THROW_CASE  # the general model's returning preset; throw flags override its throw
     if args.case:
+        if strip:
+            raise SystemExit("jaxboom throw: --case takes its boomerang from the file; drop the strip-model flags "
+                             + ", ".join("--" + k.replace("_", "-") for k in _STRIP_FLAGS if getattr(args, k) is not None))
         return _throw_case(args)
+    if args.n_gamma is None:
+        args.n_gamma = 64
+    if args.engine is None:
+        args.engine = "fused"
     if args.disc_angle is not None or args.inflow is not None:
         raise SystemExit("jaxboom throw: --disc-angle and --inflow need --case (the general blade-element model)")
     if args.max_time is None:
@@ -395,7 +411,11 @@ def main(argv: list[str] | None = None) -> int:
     w.add_argument("--scheduler", default=None, help="address of a Dask scheduler, e.g. tcp://10.0.0.5:8786")
     w.add_argument("--quiet", action="store_true")
     w.set_defaults(func=_sweep)
-    t = sub.add_parser("throw", help="fly a throw in physical units (strip model, bounded law) and plot it in metres")
+    t = sub.add_parser(
+        "throw",
+        help="fly a throw in metres and plot it: with no boomerang flags the general blade-element model's"
+        f" preset {DEFAULT_THROW_CASE!r} (or --case FILE), with them the strip model (bounded law)",
+    )
     t.add_argument(
         "--preset",
         choices=["cross", "tri", "cross_long", "tri_long"],
@@ -432,9 +452,9 @@ def main(argv: list[str] | None = None) -> int:
     t.add_argument(
         "--inflow", choices=["momentum", "source", "none"], default=None, help="with --case: induced velocity"
     )
-    t.add_argument("--n-gamma", type=int, default=64, help="gamma quadrature points of the strip model")
+    t.add_argument("--n-gamma", type=int, default=None, help="gamma quadrature points of the strip model (default 64)")
     t.add_argument("--out", default="out")
-    t.add_argument("--engine", default="fused", choices=["fused", "diffrax"], help="integrator (default fused)")
+    t.add_argument("--engine", default=None, choices=["fused", "diffrax"], help="strip model's integrator (default fused)")
     t.set_defaults(func=_throw)
     args = parser.parse_args(argv)
     if args.command == "paper":

@@ -184,3 +184,22 @@ def test_throw_case_writes_the_trajectory_table(tmp_path):
     s = json.loads((out / "summary.json").read_text())
     assert s["inflow"] == "source" and s["status"] == "GROUND"
     assert (out / "throw.png").stat().st_size > 10_000
+
+
+def test_throw_without_flags_flies_a_returning_preset(tmp_path):
+    """``jaxboom throw`` with no flags: the general model's default preset comes back (issue 12)."""
+    out = tmp_path / "default"
+    buf = io.StringIO()
+    with contextlib.redirect_stdout(buf):
+        rc = jaxboom.cli.main(["throw", "--out", str(out)])
+    assert rc == 0
+    s = json.loads((out / "summary.json").read_text())
+    assert s["case"] == jaxboom.cli.DEFAULT_THROW_CASE and s["inflow"] == "momentum"
+    assert s["catch_m"] < 2.0 and 3.0 < s["t_catch_s"] < 8.0
+    assert s["catch_speed_mps"] < min(12.0, s["release_speed_mps"])
+    assert "down through catch height" in buf.getvalue()
+
+
+def test_throw_case_refuses_strip_flags(tmp_path):
+    with pytest.raises(SystemExit, match="--mass"):
+        jaxboom.cli.main(["throw", "--case", "vee", "--mass", "90", "--out", str(tmp_path)])

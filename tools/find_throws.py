@@ -51,7 +51,7 @@ def score(s: dict) -> float:
         miss += max(0.0, s["catch_speed_mps"] - min(11.5, s["release_speed_mps"] - 0.5))
     else:
         miss = 10.0 + s["closest_m"]
-    miss += 0.5 * (max(0.0, 15.5 - s["far_m"]) + max(0.0, s["far_m"] - 29.5))
+    miss += 1.0 * (max(0.0, 16.0 - s["far_m"]) + max(0.0, s["far_m"] - 29.0))
     return float(miss)
 
 
@@ -114,10 +114,11 @@ def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("case")
     ap.add_argument("--n", type=int, default=512)
-    ap.add_argument("--top", type=int, default=8)
-    ap.add_argument("--refine", type=int, default=3)
+    ap.add_argument("--top", type=int, default=12)
+    ap.add_argument("--refine", type=int, default=4)
     ap.add_argument("--rtol", type=float, default=1e-6)
     ap.add_argument("--max-steps", type=int, default=200_000, help="steps a flight may take (a cap keeps tumbling lanes from holding up the batch)")
+    ap.add_argument("--ranges", default="", help="narrower sampling ranges, e.g. 'speed=18:26,layover=10:40'")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--out", required=True)
     a = ap.parse_args(argv)
@@ -127,7 +128,11 @@ def main(argv=None) -> None:
     case = jb.load_case(a.case)
     rng = np.random.default_rng(a.seed)
     t0 = time.time()
-    throws = {k: rng.uniform(lo, hi, 4 * a.n) for k, (lo, hi) in RANGES.items()}
+    ranges = dict(RANGES)
+    for item in filter(None, a.ranges.split(",")):
+        k, v = item.split("=")
+        ranges[k] = tuple(float(x) for x in v.split(":"))
+    throws = {k: rng.uniform(lo, hi, 4 * a.n) for k, (lo, hi) in ranges.items()}
     ok = feasible(throws)
     throws = {k: v[ok][: a.n] for k, v in throws.items()}
     sums = fly_many(case, throws, a.rtol, max_steps=a.max_steps)
