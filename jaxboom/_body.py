@@ -173,8 +173,11 @@ def initial_state(throw: Throw, hand: int = 1, xnp=jnp) -> BodyState:
     ce, se = xnp.cos(el), xnp.sin(el)
     v = [ce, 0 * ce, se]
     cl, sl = xnp.cos(lay), xnp.sin(lay)
-    s_yaw = (xnp.sin(delta) - se * sl) / (ce * cl)
-    c_yaw = xnp.sqrt(xnp.clip(1 - s_yaw * s_yaw, 0.0, 1.0))
+    # a disc angle no yaw reaches (check_throw_geometry refuses it for concrete throws) saturates
+    # at the nearest one, with finite derivatives, so a traced search (aim) can step through it
+    s_yaw = xnp.clip((xnp.sin(delta) - se * sl) / (ce * cl), -1.0, 1.0)
+    c2 = 1 - s_yaw * s_yaw
+    c_yaw = xnp.sqrt(xnp.where(c2 > 1e-12, c2, 1e-12))
     # lift-side normal: left and up by the layover, yawed about the vertical (right-handed)
     n = [s_yaw * cl, c_yaw * cl, sl]
     if hand < 0:  # mirror y

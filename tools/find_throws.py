@@ -62,7 +62,7 @@ def feasible(t: dict) -> np.ndarray:
     return np.abs(gap) <= 0.98 * np.cos(r(t["elevation"])) * np.cos(r(t["layover"]))
 
 
-def fly_many(case, throws: dict, rtol: float, chunk: int = 256, max_steps: int = 200_000) -> list[dict]:
+def fly_many(case, throws: dict, rtol: float, chunk: int = 64, max_steps: int = 200_000) -> list[dict]:
     """Summaries of the throws ``throws`` (dict of equal-length arrays) of ``case``."""
     import jaxboom as jb
 
@@ -71,15 +71,11 @@ def fly_many(case, throws: dict, rtol: float, chunk: int = 256, max_steps: int =
         inner = iter(fly_many(case, {k: v[ok] for k, v in throws.items()}, rtol, chunk, max_steps) if ok.any() else [])
         bad = dict(catch_m=np.nan, closest_m=1e3, far_m=0.0, t_catch_s=np.nan, catch_speed_mps=np.nan, release_speed_mps=0.0)
         return [next(inner) if g else dict(bad) for g in ok]
-    n = len(next(iter(throws.values())))
     ts = np.linspace(0.0, case.t_max, int(case.t_max * 50) + 1)
-    out = []
-    for a in range(0, n, chunk):
-        part = {k: jax.numpy.asarray(np.asarray(v[a : a + chunk], float)) for k, v in throws.items()}
-        f = jb.fly(case.model, case.throw.replace(**part), case.t_max, ts=ts, rtol=rtol, atol=rtol, max_steps=max_steps)
-        for i in range(len(part["speed"])):
-            out.append(jb.summarize(jax.tree_util.tree_map(lambda x: x[i], f)))
-    return out
+    part = {k: jax.numpy.asarray(np.asarray(v, float)) for k, v in throws.items()}
+    # one call: lanes that finish take the next pending throw, so a slow throw holds up 1 lane, not 256
+    f = jb.fly(case.model, case.throw.replace(**part), case.t_max, ts=ts, rtol=rtol, atol=rtol, max_steps=max_steps, lanes=chunk)
+    return [jb.summarize(jax.tree_util.tree_map(lambda x: x[i], f)) for i in range(len(part["speed"]))]
 
 
 def neighbours(centre: dict) -> dict:

@@ -1,0 +1,217 @@
+"""Aim: the release that brings a boomerang back to the catch point (issue 13).
+
+Hubbard & Moore (Sports Engineering, 2014) solved for the release conditions that return Hess's
+boomerang exactly to the thrower; :func:`aim` does the same for any body model
+(:class:`jaxboom.models.BladeElement`) by gradients through the whole flight.
+
+The residual is the horizontal catch point (m, world axes) minus the target: the position where
+the flight comes *down* through ``catch_height`` after its farthest point, linear between dense
+saves (``save_dt``), so the crossing's time and position are differentiable in the release.
+The free release variables move inside their bounds through a smooth map
+``x = lo + (hi - lo) (1 - cos(pi s)) / 2`` of an unbounded s (periodic, so the solver can never
+leave the box), and optimistix's Levenberg-Marquardt solves in s with forward-mode Jacobians.
+
+The tolerance table is the Jacobian of the catch point at the solution in natural units: metres
+of catch-point movement per 1 m/s of speed, 1 rev/s of spin and 1 degree of each angle.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from ._body import Throw
+
+__all__ = ["aim", "AimResult", "AIM_VARIABLES", "catch_point"]
+
+#: release variables :func:`aim` may move, their units and default bounds
+AIM_VARIABLES = {
+    "speed": ("m/s", (10.0, 35.0)),
+    "spin": ("rev/s", (4.0, 25.0)),
+    "layover": ("deg", (0.0, 85.0)),
+    "elevation": ("deg", (-10.0, 30.0)),
+    "direction": ("deg", (-180.0, 180.0)),
+    "disc_angle": ("deg", (-30.0, 30.0)),
+}
+
+
+class AimResult(NamedTuple):
+    """What :func:`aim` found.
+
+    - ``throw``: the aimed :class:`jaxboom.Throw` (the closest found when not converged);
+    - ``residual_m``: catch point minus target (x, y), m; ``error_m``: its length;
+      ``returned``: whether the flight comes down through catch height at all;
+    - ``converged``: the error is below ``tol`` (and the flight returned);
+    - ``iterations``; ``message``: plain words;
+    - ``tolerance``: {variable: (dx, dy, |d|)}, metres of catch-point movement per unit
+      (m/s, rev/s or degree) at the solution; ``jacobian`` (2, k) the same numbers;
+    - ``first_guess``: the throw aim started from.
+    """
+
+    throw: Throw
+    residual_m: np.ndarray
+    error_m: float
+    returned: bool
+    converged: bool
+    iterations: int
+    message: str
+    tolerance: dict
+    jacobian: np.ndarray
+    first_guess: Throw
+
+
+def catch_point(t, position, reached, catch_height: float = 1.5):
+    """(xy (2,), t_catch, found) of the last downward crossing of catch height after the far point.
+
+    ``t`` (n,), ``position`` (n, 3), ``reached`` (n,) bool: dense saves of one flight. Linear
+    between the two saves around the crossing, so the result is differentiable in the saved
+    states. When the flight never comes down through catch height, the point returned is the
+    closest approach after the far point (``found`` False), still a smooth function of the flight.
+    """
+    p = jnp.where(reached[:, None], position, position[0])
+    idx = jnp.arange(p.shape[0])
+    horiz = jnp.where(reached, jnp.hypot(p[:, 0], p[:, 1]), -1.0)
+    i_far = jnp.argmax(horiz)
+    z = p[:, 2] - catch_height
+    down = (z[:-1] >= 0) & (z[1:] < 0) & (idx[:-1] >= i_far) & reached[1:]
+    i = jnp.max(jnp.where(down, idx[:-1], -1))
+    found = i >= 0
+    i = jnp.maximum(i, 0)
+    dz = z[i] - z[i + 1]
+    s = z[i] / jnp.where(found, dz, 1.0)
+    pc = p[i] + s * (p[i + 1] - p[i])
+    tc = t[i] + s * (t[i + 1] - t[i])
+    d = jnp.where(reached & (idx >= i_far), jnp.linalg.norm(p - p[0], axis=-1), jnp.inf)
+    j = jnp.argmin(d)
+    xy = jnp.where(found, pc[:2], p[j, :2])
+    return xy, jnp.where(found, tc, t[j]), found
+
+
+def _check_free(free, bounds, throw):
+    free = tuple(free)
+    if not free:
+        raise ValueError("aim: free must name at least one release variable")
+    for k in free:
+        if k not in AIM_VARIABLES:
+            raise ValueError(f"aim: {k!r} is not a release variable; choose from {list(AIM_VARIABLES)}")
+    if len(set(free)) != len(free):
+        raise ValueError(f"aim: free names a variable twice: {free}")
+    bounds = dict(bounds or {})
+    for k in bounds:
+        if k not in free:
+            raise ValueError(f"aim: bounds given for {k!r}, which is not free ({free})")
+    out = {}
+    for k in free:
+        lo, hi = (float(v) for v in bounds.get(k, AIM_VARIABLES[k][1]))
+        x0 = float(getattr(throw, k))
+        if not lo < hi:
+            raise ValueError(f"aim: bounds for {k} must have lo < hi, got ({lo}, {hi})")
+        if not lo <= x0 <= hi:
+            raise ValueError(f"aim: the first guess {k} = {x0} lies outside its bounds ({lo}, {hi})")
+        out[k] = (lo, hi)
+    return free, out
+
+
+def aim(
+    model,
+    throw: Throw,
+    *,
+    free=("speed", "spin", "layover"),
+    bounds: dict | None = None,
+    catch=(0.0, 0.0),
+    catch_height: float = 1.5,
+    t_max: float = 8.0,
+    tol: float = 0.05,
+    max_iter: int = 40,
+    rtol: float = 1e-6,
+    save_dt: float = 0.01,
+    wind=None,
+) -> AimResult:
+    """The release that brings ``model``'s boomerang back to ``catch`` at catch height.
+
+    Args:
+        model: a body model (:class:`jaxboom.models.BladeElement`; a :class:`jaxboom.Case`'s
+            ``model``).
+        throw: the first guess (:class:`jaxboom.Throw`, scalar fields).
+        free: the release variables that may move (names of :data:`AIM_VARIABLES`); the others
+            stay as in ``throw``.
+        bounds: {variable: (lo, hi)} in m/s, rev/s or degrees (defaults in :data:`AIM_VARIABLES`).
+        catch: the catch point (x, y), m, world axes (the thrower is at the origin).
+        catch_height: m. t_max: s, the longest flight. tol: catch error (m) that counts as
+            converged. max_iter: Levenberg-Marquardt steps. rtol: the flights' tolerance.
+        save_dt: s between the dense saves the crossing is interpolated from.
+
+    Returns:
+        An :class:`AimResult`. It never raises for a throw that does not come back: ``returned``
+        and ``message`` say so, and ``throw`` is the closest found.
+    """
+    import optimistix as optx
+
+    from ._fly import fly
+
+    if not hasattr(model, "rates"):
+        raise TypeError(f"aim: model must be a body model (e.g. a Case's model), got {type(model).__name__}")
+    from ._body import check_throw_geometry
+
+    throw = throw.validate()
+    check_throw_geometry(throw)
+    free, box = _check_free(free, bounds, throw)
+    if not (t_max > 0 and save_dt > 0 and tol > 0 and max_iter >= 1):
+        raise ValueError("aim: t_max, save_dt and tol must be positive and max_iter >= 1")
+    target = jnp.asarray(catch, float).reshape(2)
+    ts = jnp.linspace(0.0, t_max, int(round(t_max / save_dt)) + 1)
+    lo = jnp.asarray([box[k][0] for k in free])
+    hi = jnp.asarray([box[k][1] for k in free])
+
+    def to_x(s):
+        return lo + (hi - lo) * 0.5 * (1 - jnp.cos(math.pi * s))
+
+    x0 = np.array([float(getattr(throw, k)) for k in free])
+    frac = np.clip((x0 - np.asarray(lo)) / np.asarray(hi - lo), 1e-6, 1 - 1e-6)
+    s0 = jnp.asarray(np.arccos(1 - 2 * frac) / math.pi)
+
+    def flight_of(x):
+        th = throw.replace(**{k: x[i] for i, k in enumerate(free)})
+        return fly(model, th, t_max, ts=ts, rtol=rtol, atol=rtol, wind=wind)
+
+    def catch_of_x(x):
+        f = flight_of(x)
+        xy, tc, found = catch_point(f.t, f.position, f.reached, catch_height)
+        return xy, (tc, found)
+
+    def residual(s, args):
+        xy, aux = catch_of_x(to_x(s))
+        return xy - target, aux
+
+    solver = optx.LevenbergMarquardt(rtol=1e-8, atol=0.2 * tol)
+    sol = optx.least_squares(residual, solver, s0, has_aux=True, max_steps=max_iter, throw=False)
+    x = to_x(sol.value)
+    (xy, (tc, found)), jac = _value_and_jac(catch_of_x, x)
+    r = np.asarray(xy - target)
+    err = float(np.linalg.norm(r))
+    found = bool(found)
+    conv = found and err < tol
+    names = dict(zip(free, np.asarray(x), strict=True))
+    aimed = throw.replace(**{k: float(v) for k, v in names.items()}).validate()
+    J = np.asarray(jac)
+    table = {k: (float(J[0, i]), float(J[1, i]), float(np.hypot(J[0, i], J[1, i]))) for i, k in enumerate(free)}
+    at_bound = [k for k in free if min(names[k] - box[k][0], box[k][1] - names[k]) < 1e-3 * (box[k][1] - box[k][0])]
+    if conv:
+        msg = f"comes back to {err:.3f} m of the catch point at {float(tc):.2f} s"
+    elif not found:
+        msg = "no throw found within the bounds comes down through catch height after its far point; the closest is returned"
+    else:
+        msg = f"closest catch found is {err:.2f} m from the catch point (tolerance {tol} m)"
+        if at_bound:
+            msg += f"; {', '.join(at_bound)} at a bound: widen it"
+    return AimResult(aimed, r, err, found, conv, int(sol.stats["num_steps"]), msg, table, J, throw)
+
+
+def _value_and_jac(f, x):
+    """f(x) and the forward-mode Jacobian of its first output (one pass, len(x) tangents)."""
+    jac, out = jax.jacfwd(lambda x_: (lambda o: (o[0], o))(f(x_)), has_aux=True)(x)
+    return out, jac
