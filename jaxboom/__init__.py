@@ -22,10 +22,13 @@ Public API:
 - the general blade-element model (SI units): :class:`Boomerang` (geometry as data),
   :class:`Polar` / :func:`naca0012`, ``models.BladeElement``, :class:`Throw`, :func:`fly` ->
   :class:`Flight`, :func:`summarize`, :func:`load_case` (``jaxboom/data/cases``);
+  :func:`aim` -> :class:`AimResult`: the release that comes back to the catch point, with its
+  tolerance table (gradients through the flight);
 - attitude helpers :func:`quat_from_euler`, :func:`euler_from_quat`, :func:`rotation_matrix`.
 """
 
 from . import models
+from ._aim import AimResult, aim
 from ._attitude import euler_from_quat, quat_from_euler, rotation_matrix
 from ._batch import simulate_batch
 from ._body import BodyState, Throw
@@ -55,6 +58,8 @@ __all__ = [
     "Flight",
     "fly",
     "summarize",
+    "aim",
+    "AimResult",
     "Case",
     "load_case",
     "Params",

@@ -203,7 +203,10 @@ def aim(
     if conv:
         msg = f"comes back to {err:.3f} m of the catch point at {float(tc):.2f} s"
     elif not found:
-        msg = "no throw found within the bounds comes down through catch height after its far point; the closest is returned"
+        msg = (
+            "no throw found within the bounds comes down through catch height after its far point;"
+            " the closest is returned"
+        )
     else:
         msg = f"closest catch found is {err:.2f} m from the catch point (tolerance {tol} m)"
         if at_bound:

@@ -191,6 +191,72 @@ def _sweep(args: argparse.Namespace) -> int:
     return 0
 
 
+def _aim(args: argparse.Namespace) -> int:
+    """``jaxboom aim``: the release that brings a case or body preset back; tolerance table and figure."""
+    import json
+
+    import numpy as np
+
+    from ._aim import AIM_VARIABLES, aim
+    from ._cases import load_case
+    from ._fly import fly, summarize
+    from .plotting import plot_body_flights
+
+    case = load_case(args.case or args.preset or DEFAULT_THROW_CASE)
+    over = dict(
+        speed=args.speed,
+        spin=args.spin,
+        layover=args.layover,
+        elevation=args.elevation,
+        disc_angle=args.disc_angle,
+        direction=args.direction,
+    )
+    guess = case.throw.replace(**{k: v for k, v in over.items() if v is not None}).validate()
+    free = tuple(f.strip() for f in args.free.split(",") if f.strip())
+    try:
+        catch = tuple(float(c) for c in args.catch.split(","))
+    except ValueError:
+        raise SystemExit(f"jaxboom aim: --catch must be 'x,y' in metres, got {args.catch!r}") from None
+    if len(catch) != 2:
+        raise SystemExit(f"jaxboom aim: --catch must be 'x,y' in metres, got {args.catch!r}")
+    try:
+        res = aim(case.model, guess, free=free, catch=catch, t_max=case.t_max, max_iter=args.max_iter, wind=case.wind)
+    except ValueError as e:
+        raise SystemExit(f"jaxboom aim: {e}") from None
+    ts = np.linspace(0.0, case.t_max, int(round(case.t_max * 100)) + 1)
+    flights = {
+        "first guess": fly(case.model, guess, case.t_max, ts=ts, wind=case.wind),
+        "aimed": fly(case.model, res.throw, case.t_max, ts=ts, wind=case.wind),
+    }
+    out = pathlib.Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    print(f"{case.name}: {res.message} ({res.iterations} Levenberg-Marquardt steps)")
+    print("release      first guess      aimed")
+    for k in AIM_VARIABLES:
+        unit = AIM_VARIABLES[k][0]
+        mark = " *" if k in free else ""
+        print(f"  {k:<11}{float(getattr(guess, k)):>9.2f} {unit:<6}{float(getattr(res.throw, k)):>9.2f} {unit}{mark}")
+    print("tolerance: catch-point movement per unit change (m)")
+    for k, (dx, dy, d) in res.tolerance.items():
+        print(f"  per 1 {AIM_VARIABLES[k][0]:<6} of {k:<11} {d:7.3f}  (x {dx:+.3f}, y {dy:+.3f})")
+    summary = dict(
+        case=case.name,
+        converged=res.converged,
+        returned=res.returned,
+        error_m=res.error_m,
+        iterations=res.iterations,
+        message=res.message,
+        first_guess={k: float(v) for k, v in guess._asdict().items()},
+        aimed={k: float(v) for k, v in res.throw._asdict().items()},
+        tolerance_m_per_unit={k: v[2] for k, v in res.tolerance.items()},
+        flight=summarize(flights["aimed"]),
+    )
+    (out / "aim.json").write_text(json.dumps(summary, indent=2) + "\n")
+    plot_body_flights(flights, title=f"{case.name}: first guess and aimed throw", path=out / "aim.png")
+    print(f"wrote {out / 'aim.json'}, {out / 'aim.png'}")
+    return 0 if res.converged else 1
+
+
 def _throw_case(args: argparse.Namespace) -> int:
     """``jaxboom throw --case FILE``: fly a case file with the general blade-element model."""
     import json
@@ -240,8 +306,22 @@ def _throw_case(args: argparse.Namespace) -> int:
 
 #: the boomerang ``jaxboom throw`` flies when no flag names a strip-model boomerang (issue 12)
 DEFAULT_THROW_CASE = "vee"
-_STRIP_FLAGS = ("preset", "mass", "radius", "chord", "span_fraction", "inertia", "pitch", "offset", "n_wings",
-                "cx0", "cx1", "cy1", "n_gamma", "engine")
+_STRIP_FLAGS = (
+    "preset",
+    "mass",
+    "radius",
+    "chord",
+    "span_fraction",
+    "inertia",
+    "pitch",
+    "offset",
+    "n_wings",
+    "cx0",
+    "cx1",
+    "cy1",
+    "n_gamma",
+    "engine",
+)
 
 
 def _throw(args: argparse.Namespace) -> int:
@@ -250,8 +330,10 @@ def _throw(args: argparse.Namespace) -> int:
         args.case = DEFAULT_THROW_CASE  # the general model's returning preset; throw flags override its throw
     if args.case:
         if strip:
-            raise SystemExit("jaxboom throw: --case takes its boomerang from the file; drop the strip-model flags "
-                             + ", ".join("--" + k.replace("_", "-") for k in _STRIP_FLAGS if getattr(args, k) is not None))
+            raise SystemExit(
+                "jaxboom throw: --case takes its boomerang from the file; drop the strip-model flags "
+                + ", ".join("--" + k.replace("_", "-") for k in _STRIP_FLAGS if getattr(args, k) is not None)
+            )
         return _throw_case(args)
     if args.n_gamma is None:
         args.n_gamma = 64
@@ -411,6 +493,23 @@ def main(argv: list[str] | None = None) -> int:
     w.add_argument("--scheduler", default=None, help="address of a Dask scheduler, e.g. tcp://10.0.0.5:8786")
     w.add_argument("--quiet", action="store_true")
     w.set_defaults(func=_sweep)
+    a = sub.add_parser("aim", help="find the release that brings a boomerang back (general model; gradients)")
+    a.add_argument("--case", help="a case file (TOML) or a packaged case name")
+    a.add_argument("--preset", choices=["vee"], help="a body preset (default: vee)")
+    a.add_argument("--free", default="speed,layover", help="release variables that may move (default speed,layover)")
+    for name, unit in (
+        ("speed", "m/s"),
+        ("spin", "rev/s"),
+        ("layover", "deg"),
+        ("elevation", "deg"),
+        ("disc-angle", "deg"),
+        ("direction", "deg"),
+    ):
+        a.add_argument(f"--{name}", type=float, default=None, help=f"first guess, {unit} (default: the case's)")
+    a.add_argument("--catch", default="0,0", help="catch point x,y in metres (default the thrower, 0,0)")
+    a.add_argument("--max-iter", type=int, default=30)
+    a.add_argument("--out", default="out/aim")
+    a.set_defaults(func=_aim)
     t = sub.add_parser(
         "throw",
         help="fly a throw in metres and plot it: with no boomerang flags the general blade-element model's"
@@ -454,7 +553,9 @@ def main(argv: list[str] | None = None) -> int:
     )
     t.add_argument("--n-gamma", type=int, default=None, help="gamma quadrature points of the strip model (default 64)")
     t.add_argument("--out", default="out")
-    t.add_argument("--engine", default=None, choices=["fused", "diffrax"], help="strip model's integrator (default fused)")
+    t.add_argument(
+        "--engine", default=None, choices=["fused", "diffrax"], help="strip model's integrator (default fused)"
+    )
     t.set_defaults(func=_throw)
     args = parser.parse_args(argv)
     if args.command == "paper":

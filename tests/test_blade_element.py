@@ -309,8 +309,14 @@ def test_semi_body_strip_loads_are_its_axisymmetric_special_case(n_wings):
     cx0, cx1, cy1 = 0.08, 1.2, 3.6
     p = jb.Params.paper().replace(eps=eps, e=e, beta=beta, cx0=cx0, cx1=cx1, cy1=cy1, mu=rho * c * l * l / m)
     a = np.linspace(-math.pi, math.pi, 18001)
-    polar = jb.Polar(jnp.asarray(a), jnp.asarray(cy1 * a), jnp.asarray(a), jnp.asarray(cx0 + cx1 * a * a),
-                     jnp.asarray(a), jnp.zeros_like(jnp.asarray(a)))
+    polar = jb.Polar(
+        jnp.asarray(a),
+        jnp.asarray(cy1 * a),
+        jnp.asarray(a),
+        jnp.asarray(cx0 + cx1 * a * a),
+        jnp.asarray(a),
+        jnp.zeros_like(jnp.asarray(a)),
+    )
     strip = Blade(n_wings=n_wings, n_span=8)
     for _ in range(6):
         u, phi = RNG.uniform(0.3, 1.2), RNG.uniform(-0.5, 0.5)
@@ -319,11 +325,24 @@ def test_semi_body_strip_loads_are_its_axisymmetric_special_case(n_wings):
         cz, sz = np.cos(np.radians(az)), np.sin(np.radians(az))
         root = (1 - eps) * l * np.stack([cz, sz, 0 * az], -1)
         ahead = e * l * np.stack([-sz, cz, 0 * az], -1)  # in the disc plane (ac_offset follows the pitched chord)
-        boom = jb.Boomerang.from_blades(n_blades=n_wings, length=eps * l, chord=c, mass=m, azimuth=az, root=root,
-                                        offset=ahead, pitch=math.degrees(beta), polar=polar, centre=False)
-        model = BladeElement(boom, rho=rho, inflow="none", tip_loss="none", pitching_moment=False,
-                             n_elements=8, quadrature="gauss")
-        F, M, _ = model.loads((0.0, V0 * u * math.cos(phi), V0 * u * math.sin(phi)), (V0 / l * w1, V0 / l * w2, V0 / l * W3))
+        boom = jb.Boomerang.from_blades(
+            n_blades=n_wings,
+            length=eps * l,
+            chord=c,
+            mass=m,
+            azimuth=az,
+            root=root,
+            offset=ahead,
+            pitch=math.degrees(beta),
+            polar=polar,
+            centre=False,
+        )
+        model = BladeElement(
+            boom, rho=rho, inflow="none", tip_loss="none", pitching_moment=False, n_elements=8, quadrature="gauss"
+        )
+        F, M, _ = model.loads(
+            (0.0, V0 * u * math.cos(phi), V0 * u * math.sin(phi)), (V0 / l * w1, V0 / l * w2, V0 / l * W3)
+        )
         ref = strip.loads(p, u, phi, w1, w2, W3, g)
         got = np.array([*F, *M]) / np.array([m * V0**2 / l] * 3 + [m * V0**2] * 3)
         want = np.array(ref)

@@ -27,7 +27,9 @@ import time
 import jax
 import numpy as np
 
-RANGES = dict(speed=(16.0, 30.0), spin=(7.0, 16.0), layover=(0.0, 75.0), disc_angle=(-25.0, 15.0), elevation=(-5.0, 20.0))
+RANGES = dict(
+    speed=(16.0, 30.0), spin=(7.0, 16.0), layover=(0.0, 75.0), disc_angle=(-25.0, 15.0), elevation=(-5.0, 20.0)
+)
 STEPS = dict(speed=2.0, spin=1.0, layover=5.0)
 
 
@@ -69,13 +71,24 @@ def fly_many(case, throws: dict, rtol: float, chunk: int = 64, max_steps: int = 
     ok = feasible(throws)
     if not ok.all():  # throws no disc can make: reported as never coming back
         inner = iter(fly_many(case, {k: v[ok] for k, v in throws.items()}, rtol, chunk, max_steps) if ok.any() else [])
-        bad = dict(catch_m=np.nan, closest_m=1e3, far_m=0.0, t_catch_s=np.nan, catch_speed_mps=np.nan, release_speed_mps=0.0)
+        bad = dict(
+            catch_m=np.nan, closest_m=1e3, far_m=0.0, t_catch_s=np.nan, catch_speed_mps=np.nan, release_speed_mps=0.0
+        )
         return [next(inner) if g else dict(bad) for g in ok]
     ts = np.linspace(0.0, case.t_max, int(case.t_max * 50) + 1)
     part = {k: jax.numpy.asarray(np.asarray(v, float)) for k, v in throws.items()}
     # one call: lanes that finish take the next pending throw, so a slow throw holds up 1 lane, not 256
-    f = jb.fly(case.model, case.throw.replace(**part), case.t_max, ts=ts, rtol=rtol, atol=rtol, max_steps=max_steps, lanes=chunk)
-    return [jb.summarize(jax.tree_util.tree_map(lambda x: x[i], f)) for i in range(len(part["speed"]))]
+    f = jb.fly(
+        case.model,
+        case.throw.replace(**part),
+        case.t_max,
+        ts=ts,
+        rtol=rtol,
+        atol=rtol,
+        max_steps=max_steps,
+        lanes=chunk,
+    )
+    return [jb.summarize(jax.tree_util.tree_map(lambda x, i=i: x[i], f)) for i in range(len(part["speed"]))]
 
 
 def neighbours(centre: dict) -> dict:
@@ -95,14 +108,15 @@ def _rows(t: dict) -> list[dict]:
 
 
 def robustness(case, centres: list[dict], rtol: float, max_steps: int = 200_000) -> list[tuple[int, float, list[dict]]]:
-    """(returning neighbours of 27, centre score, summaries) for each centre."""
+    """(returning neighbours of 27, mean neighbour score, summaries) for each centre."""
     grids = [neighbours(c) for c in centres]
     allt = {k: np.concatenate([g[k] for g in grids]) for k in centres[0]}
     sums = fly_many(case, allt, rtol, max_steps=max_steps)
     out = []
     for j in range(len(centres)):
         ss = sums[27 * j : 27 * (j + 1)]
-        out.append((sum(comes_back(s) for s in ss), score(ss[13]), ss))
+        # ties in the count go to the centre whose neighbours miss least on average
+        out.append((sum(comes_back(s) for s in ss), float(np.mean([min(score(s), 10.0) for s in ss])), ss))
     return out
 
 
@@ -113,8 +127,14 @@ def main(argv=None) -> None:
     ap.add_argument("--top", type=int, default=12)
     ap.add_argument("--refine", type=int, default=4)
     ap.add_argument("--rtol", type=float, default=1e-6)
-    ap.add_argument("--max-steps", type=int, default=200_000, help="steps a flight may take (a cap keeps tumbling lanes from holding up the batch)")
+    ap.add_argument(
+        "--max-steps",
+        type=int,
+        default=200_000,
+        help="steps a flight may take (a cap keeps tumbling lanes from holding up the batch)",
+    )
     ap.add_argument("--ranges", default="", help="narrower sampling ranges, e.g. 'speed=18:26,layover=10:40'")
+    ap.add_argument("--start", default="", help="a JSON throw to refine from (skips stages 1 and 2)")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--out", required=True)
     a = ap.parse_args(argv)
@@ -124,21 +144,26 @@ def main(argv=None) -> None:
     case = jb.load_case(a.case)
     rng = np.random.default_rng(a.seed)
     t0 = time.time()
-    ranges = dict(RANGES)
-    for item in filter(None, a.ranges.split(",")):
-        k, v = item.split("=")
-        ranges[k] = tuple(float(x) for x in v.split(":"))
-    throws = {k: rng.uniform(lo, hi, 4 * a.n) for k, (lo, hi) in ranges.items()}
-    ok = feasible(throws)
-    throws = {k: v[ok][: a.n] for k, v in throws.items()}
-    sums = fly_many(case, throws, a.rtol, max_steps=a.max_steps)
-    sc = np.array([score(s) for s in sums])
-    order = np.argsort(sc)[: a.top]
-    print(f"stage 1: {a.n} throws in {time.time() - t0:.0f} s; best scores {np.round(sc[order], 2)}", flush=True)
-    centres = [{k: float(throws[k][i]) for k in throws} for i in order]
-    rob = robustness(case, centres, a.rtol, a.max_steps)
-    best = max(range(len(centres)), key=lambda j: (rob[j][0], -rob[j][1]))
-    print(f"stage 2: neighbours returning {[r[0] for r in rob]} ({time.time() - t0:.0f} s)", flush=True)
+    if a.start:
+        centres = [{k: float(v) for k, v in json.loads(a.start).items()}]
+        rob = robustness(case, centres, a.rtol, a.max_steps)
+        best = 0
+    else:
+        ranges = dict(RANGES)
+        for item in filter(None, a.ranges.split(",")):
+            k, v = item.split("=")
+            ranges[k] = tuple(float(x) for x in v.split(":"))
+        throws = {k: rng.uniform(lo, hi, 4 * a.n) for k, (lo, hi) in ranges.items()}
+        ok = feasible(throws)
+        throws = {k: v[ok][: a.n] for k, v in throws.items()}
+        sums = fly_many(case, throws, a.rtol, max_steps=a.max_steps)
+        sc = np.array([score(s) for s in sums])
+        order = np.argsort(sc)[: a.top]
+        print(f"stage 1: {a.n} throws in {time.time() - t0:.0f} s; best scores {np.round(sc[order], 2)}", flush=True)
+        centres = [{k: float(throws[k][i]) for k in throws} for i in order]
+        rob = robustness(case, centres, a.rtol, a.max_steps)
+        best = max(range(len(centres)), key=lambda j: (rob[j][0], -rob[j][1]))
+        print(f"stage 2: neighbours returning {[r[0] for r in rob]} ({time.time() - t0:.0f} s)", flush=True)
     centre, (count, csc, ss) = centres[best], rob[best]
     scale = dict(speed=1.0, spin=0.6, layover=3.0, disc_angle=2.0, elevation=2.0)
     for rnd in range(a.refine):
@@ -151,14 +176,20 @@ def main(argv=None) -> None:
         j = max(range(len(trial)), key=lambda j: (tr[j][0], -tr[j][1]))
         if (tr[j][0], -tr[j][1]) > (count, -csc):
             centre, (count, csc, ss) = trial[j], tr[j]
-        print(f"refine {rnd}: {count}/27 return, centre score {csc:.2f} ({time.time() - t0:.0f} s)", flush=True)
+        print(
+            f"refine {rnd}: {count}/27 return, mean neighbour score {csc:.2f}, centre {score(ss[13]):.2f}"
+            f" ({time.time() - t0:.0f} s)",
+            flush=True,
+        )
     res = dict(
         case=str(a.case),
         throw={k: round(v, 2) for k, v in centre.items()},
         returning_neighbours=int(count),
         centre=ss[13],
-        neighbours=[dict(zip(("speed", "spin", "layover"), d)) | dict(catch_m=s["catch_m"], back=comes_back(s))
-                    for d, s in zip(itertools.product((-1, 0, 1), repeat=3), ss)],
+        neighbours=[
+            dict(zip(("speed", "spin", "layover"), d, strict=False)) | dict(catch_m=s["catch_m"], back=comes_back(s))
+            for d, s in zip(itertools.product((-1, 0, 1), repeat=3), ss, strict=False)
+        ],
         seconds=round(time.time() - t0, 1),
     )
     with open(a.out, "w") as fh:

@@ -35,7 +35,9 @@ def main():
     vb, w = jnp.asarray(vb), jnp.asarray(w)
 
     def loads(rule, nel, **kw):
-        case = jb.load_case("smartboomerang_4w", inflow="momentum", tip_loss="all", quadrature=rule, n_elements=nel, **kw)
+        case = jb.load_case(
+            "smartboomerang_4w", inflow="momentum", tip_loss="all", quadrature=rule, n_elements=nel, **kw
+        )
         F, M, _ = eqx.filter_jit(lambda m, a, b: m.loads(a, b))(case.model, vb, w)
         return np.stack(F, -1), np.stack(M, -1)
 
@@ -44,7 +46,14 @@ def main():
     rows = []
     for rule, nel in RULES:
         F, M = loads(rule, nel)
-        rows.append(dict(rule=rule, n=nel, force_err=float(np.abs(F - F0).max() / sF), moment_err=float(np.abs(M - M0).max() / sM)))
+        rows.append(
+            dict(
+                rule=rule,
+                n=nel,
+                force_err=float(np.abs(F - F0).max() / sF),
+                moment_err=float(np.abs(M - M0).max() / sM),
+            )
+        )
 
     out = dict(loads=rows, reference="gauss 64")
     Path("docs/quadrature.json").write_text(json.dumps(out, indent=1))

@@ -1,0 +1,80 @@
+"""jaxboom.aim: the release that comes back, and its tolerance table (issue 13)."""
+
+import jax
+import numpy as np
+import pytest
+
+import jaxboom as jb
+from jaxboom._aim import catch_point
+
+jax.config.update("jax_enable_x64", True)
+
+
+@pytest.fixture(scope="module")
+def vee():
+    return jb.preset("vee")
+
+
+@pytest.fixture(scope="module")
+def aimed(vee):
+    """Aim the vee preset from a first guess 5% off in speed and 2 degrees off in layover."""
+    t = vee.throw
+    guess = t.replace(speed=float(t.speed) * 1.05, layover=float(t.layover) - 2.0)
+    return aim_result(vee, guess)
+
+
+def aim_result(case, guess, **kw):
+    return jb.aim(case.model, guess, free=("speed", "layover"), t_max=case.t_max, **kw)
+
+
+def test_aim_brings_it_back(vee, aimed):
+    assert aimed.converged and aimed.returned, aimed.message
+    assert aimed.error_m < 0.05
+    f = jb.fly(vee.model, aimed.throw, vee.t_max, ts=np.linspace(0, vee.t_max, int(vee.t_max * 100) + 1))
+    s = jb.summarize(f)
+    assert s["catch_m"] < 0.06  # flown again, independently: through catch height at the thrower
+    # fixed variables stayed fixed
+    assert float(aimed.throw.spin) == float(vee.throw.spin)
+    assert float(aimed.throw.disc_angle) == float(vee.throw.disc_angle)
+
+
+def test_tolerance_table_matches_central_differences(vee, aimed):
+    """Metres of catch-point movement per m/s and per degree, against central differences."""
+    ts = np.linspace(0, vee.t_max, int(vee.t_max * 100) + 1)
+
+    def catch(**ch):
+        f = jb.fly(vee.model, aimed.throw.replace(**ch), vee.t_max, ts=ts)
+        return np.asarray(catch_point(f.t, f.position, f.reached)[0])
+
+    for i, (k, h) in enumerate([("speed", 0.01), ("layover", 0.02)]):
+        x = float(getattr(aimed.throw, k))
+        fd = (catch(**{k: x + h}) - catch(**{k: x - h})) / (2 * h)
+        np.testing.assert_allclose(aimed.jacobian[:, i], fd, rtol=2e-3, atol=2e-3 * np.abs(fd).max())
+        assert aimed.tolerance[k][2] == pytest.approx(np.hypot(*aimed.jacobian[:, i]))
+
+
+def test_no_throw_in_the_bounds_comes_back(vee):
+    """Bounds that keep the throw far too slow: it says so and returns the closest one."""
+    t = vee.throw.replace(speed=8.0)
+    r = aim_result(
+        vee,
+        t,
+        bounds=dict(speed=(7.0, 9.0), layover=(float(vee.throw.layover) - 1, float(vee.throw.layover) + 1)),
+        max_iter=4,
+    )
+    assert not r.converged
+    assert "bound" in r.message or "no throw" in r.message
+    assert 7.0 <= float(r.throw.speed) <= 9.0
+
+
+def test_aim_refuses_bad_input(vee):
+    with pytest.raises(ValueError, match="release variable"):
+        jb.aim(vee.model, vee.throw, free=("height",))
+    with pytest.raises(ValueError, match="outside its bounds"):
+        jb.aim(vee.model, vee.throw, free=("speed",), bounds=dict(speed=(1.0, 2.0)))
+    with pytest.raises(ValueError, match="not free"):
+        jb.aim(vee.model, vee.throw, free=("speed",), bounds=dict(spin=(1.0, 20.0)))
+    with pytest.raises(TypeError, match="body model"):
+        jb.aim(jb.models.Strip(), vee.throw)
+    with pytest.raises(ValueError, match="disc orientation"):
+        jb.aim(vee.model, vee.throw.replace(layover=80.0, disc_angle=-25.0))
