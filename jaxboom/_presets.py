@@ -176,16 +176,18 @@ PRESETS: dict[str, Preset] = {
 }
 
 
-BODY_PRESETS = ("vee",)
+BODY_PRESETS = ("vee", "quad")
 
 
 def preset(name: str):
     """The preset called ``name``.
 
     ``"cross"``, ``"tri"``, ``"cross_long"``, ``"tri_long"``: a :class:`Preset` of the strip
-    model. ``"vee"``: a :class:`jaxboom.Case` of the general blade-element model (``model``,
-    ``throw``, ``t_max``; fly it with :func:`jaxboom.fly`): the Azuma two-blade boomerang and
-    a throw that comes back (``jaxboom/data/cases/vee.toml``, ``docs/blade_element.md``).
+    model. ``"vee"``, ``"quad"``: a :class:`jaxboom.Case` of the general blade-element model
+    (``model``, ``throw``, ``t_max``; fly it with :func:`jaxboom.fly`), uniform blades with
+    their mass properties from the geometry, momentum-theory inflow, and a throw that comes
+    back: the Azuma two-blade planform at 130 g, and a 130 g four-blade cross of 0.25 m blades
+    (``jaxboom/data/cases/{vee,quad}.toml``, ``docs/blade_element.md``).
     """
     if name in BODY_PRESETS:
         from ._cases import load_case

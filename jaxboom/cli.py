@@ -495,7 +495,7 @@ def main(argv: list[str] | None = None) -> int:
     w.set_defaults(func=_sweep)
     a = sub.add_parser("aim", help="find the release that brings a boomerang back (general model; gradients)")
     a.add_argument("--case", help="a case file (TOML) or a packaged case name")
-    a.add_argument("--preset", choices=["vee"], help="a body preset (default: vee)")
+    a.add_argument("--preset", choices=["vee", "quad"], help="a body preset (default: vee)")
     a.add_argument("--free", default="speed,layover", help="release variables that may move (default speed,layover)")
     for name, unit in (
         ("speed", "m/s"),
@@ -544,7 +544,7 @@ def main(argv: list[str] | None = None) -> int:
     )
     t.add_argument(
         "--case",
-        help="a case file (TOML; or a packaged case name: smartboomerang_4w, azuma_2w) flown with the general"
+        help="a case file (TOML; or a packaged case name: smartboomerang_4w, azuma_2w, vee, quad) flown with the general"
         " blade-element model; writes OUT/trajectory.csv, summary.json and throw.png",
     )
     t.add_argument("--disc-angle", type=float, default=None, help="with --case: angle of the velocity to the disc, deg")

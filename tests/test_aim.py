@@ -12,12 +12,12 @@ jax.config.update("jax_enable_x64", True)
 
 @pytest.fixture(scope="module")
 def vee():
-    return jb.preset("vee")
+    return jb.preset("quad")
 
 
 @pytest.fixture(scope="module")
 def aimed(vee):
-    """Aim the vee preset from a first guess 5% off in speed and 2 degrees off in layover."""
+    """Aim the quad preset from a first guess 5% off in speed and 2 degrees off in layover."""
     t = vee.throw
     guess = t.replace(speed=float(t.speed) * 1.05, layover=float(t.layover) - 2.0)
     return aim_result(vee, guess)

@@ -273,15 +273,21 @@ def test_case_file_errors_name_the_problem(tmp_path):
         jb.load_case(tmp_path / "nope.toml")
 
 
-def test_vee_preset_comes_back():
-    """The two-blade Azuma set with the shipped throw returns to the thrower (issue 12)."""
-    case = jb.preset("vee")
-    ts = np.linspace(0.0, case.t_max, 801)
-    f = jb.fly(case.model, case.throw, case.t_max, ts=ts)
-    s = jb.summarize(f)
+@pytest.mark.parametrize("name", ["vee", "quad"])
+def test_body_presets_come_back(name):
+    """The body presets: uniform blades, 130 g, C/(m R^2) in 0.30-0.45, back within 2 m (issue 12)."""
+    case = jb.preset(name)
+    b = case.model.boomerang
+    I = np.asarray(b.inertia)
+    R = float(b.radius())
+    assert 0.07 <= float(b.mass) <= 0.13 and 0.25 <= float(jnp.max(b.length)) <= 0.35
+    assert 0.30 <= I[2, 2] / (float(b.mass) * R * R) <= 0.45
+    assert case.model.inflow == "momentum"
+    ts = np.linspace(0.0, case.t_max, int(case.t_max * 100) + 1)
+    s = jb.summarize(jb.fly(case.model, case.throw, case.t_max, ts=ts))
     assert s["catch_m"] < 2.0  # down through catch height within 2 m of the thrower
     assert 3.0 < s["t_catch_s"] < 8.0
-    assert 15.0 < s["far_m"] < 31.0
+    assert 15.0 < s["far_m"] < 30.0
     assert s["catch_speed_mps"] < min(12.0, s["release_speed_mps"])
 
 
