@@ -544,8 +544,8 @@ def main(argv: list[str] | None = None) -> int:
     )
     t.add_argument(
         "--case",
-        help="a case file (TOML; or a packaged case name: smartboomerang_4w, azuma_2w, vee, quad) flown with the general"
-        " blade-element model; writes OUT/trajectory.csv, summary.json and throw.png",
+        help="a case file (TOML; or a packaged case name: smartboomerang_4w, azuma_2w, vee, quad) flown with the"
+        " general blade-element model; writes OUT/trajectory.csv, summary.json and throw.png",
     )
     t.add_argument("--disc-angle", type=float, default=None, help="with --case: angle of the velocity to the disc, deg")
     t.add_argument(
