@@ -6,10 +6,10 @@ STAMP  := $(VENV)/.installed
 
 .PHONY: demo test test-fast lint derive figures bench clean
 
-$(STAMP): pyproject.toml
+$(STAMP): pyproject.toml constraints.txt
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
-	$(PY) -m pip install --quiet -e ".[dev]"
+	$(PY) -m pip install --quiet -e ".[dev]" -c constraints.txt
 	touch $(STAMP)
 
 ## demo: fly the paper's boomerang with both models; CSV, PNG and a summary in out/
@@ -26,7 +26,7 @@ test-fast: $(STAMP)
 
 ## bench: throughput against numba, scipy and naive JAX (installs the bench extra); benchmarks/results/
 bench: $(STAMP)
-	$(PY) -m pip install --quiet -e ".[dev,bench]"
+	$(PY) -m pip install --quiet -e ".[dev,bench]" -c constraints.txt
 	$(PY) -m benchmarks.throughput
 
 lint: $(STAMP)

@@ -20,6 +20,7 @@ from __future__ import annotations
 import math
 from typing import NamedTuple
 
+import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -149,10 +150,6 @@ def aim(
         An :class:`AimResult`. It never raises for a throw that does not come back: ``returned``
         and ``message`` say so, and ``throw`` is the closest found.
     """
-    import optimistix as optx
-
-    from ._fly import fly
-
     if not hasattr(model, "rates"):
         raise TypeError(f"aim: model must be a body model (e.g. a Case's model), got {type(model).__name__}")
     from ._body import check_throw_geometry
@@ -167,30 +164,25 @@ def aim(
     lo = jnp.asarray([box[k][0] for k in free])
     hi = jnp.asarray([box[k][1] for k in free])
 
-    def to_x(s):
-        return lo + (hi - lo) * 0.5 * (1 - jnp.cos(math.pi * s))
-
     x0 = np.array([float(getattr(throw, k)) for k in free])
     frac = np.clip((x0 - np.asarray(lo)) / np.asarray(hi - lo), 1e-6, 1 - 1e-6)
     s0 = jnp.asarray(np.arccos(1 - 2 * frac) / math.pi)
-
-    def flight_of(x):
-        th = throw.replace(**{k: x[i] for i, k in enumerate(free)})
-        return fly(model, th, t_max, ts=ts, rtol=rtol, atol=rtol, wind=wind)
-
-    def catch_of_x(x):
-        f = flight_of(x)
-        xy, tc, found = catch_point(f.t, f.position, f.reached, catch_height)
-        return xy, (tc, found)
-
-    def residual(s, args):
-        xy, aux = catch_of_x(to_x(s))
-        return xy - target, aux
-
-    solver = optx.LevenbergMarquardt(rtol=1e-8, atol=0.2 * tol)
-    sol = optx.least_squares(residual, solver, s0, has_aux=True, max_steps=max_iter, throw=False)
-    x = to_x(sol.value)
-    (xy, (tc, found)), jac = _value_and_jac(catch_of_x, x)
+    prob = _Problem(
+        model=model,
+        throw=Throw(*(jnp.asarray(v, float) for v in throw)),
+        lo=lo,
+        hi=hi,
+        target=target,
+        ts=ts,
+        wind=None if wind is None else jnp.asarray(wind, float),
+        free=free,
+        t_max=float(t_max),
+        rtol=float(rtol),
+        catch_height=float(catch_height),
+    )
+    s_end, n_steps = _solve(prob, s0, int(max_iter), float(0.2 * tol))
+    x = prob.to_x(s_end)
+    (xy, (tc, found)), jac = _catch_and_jac(prob, x)
     r = np.asarray(xy - target)
     err = float(np.linalg.norm(r))
     found = bool(found)
@@ -211,10 +203,52 @@ def aim(
         msg = f"closest catch found is {err:.2f} m from the catch point (tolerance {tol} m)"
         if at_bound:
             msg += f"; {', '.join(at_bound)} at a bound: widen it"
-    return AimResult(aimed, r, err, found, conv, int(sol.stats["num_steps"]), msg, table, J, throw)
+    return AimResult(aimed, r, err, found, conv, int(n_steps), msg, table, J, throw)
 
 
-def _value_and_jac(f, x):
-    """f(x) and the forward-mode Jacobian of its first output (one pass, len(x) tangents)."""
-    jac, out = jax.jacfwd(lambda x_: (lambda o: (o[0], o))(f(x_)), has_aux=True)(x)
+class _Problem(eqx.Module):
+    """One aiming problem as a pytree, so that repeated solves of one shape reuse their compilation."""
+
+    model: object
+    throw: Throw
+    lo: jax.Array
+    hi: jax.Array
+    target: jax.Array
+    ts: jax.Array
+    wind: jax.Array | None
+    free: tuple = eqx.field(static=True)
+    t_max: float = eqx.field(static=True)
+    rtol: float = eqx.field(static=True)
+    catch_height: float = eqx.field(static=True)
+
+    def to_x(self, s):
+        return self.lo + (self.hi - self.lo) * 0.5 * (1 - jnp.cos(math.pi * s))
+
+    def catch(self, x):
+        from ._fly import fly
+
+        th = self.throw.replace(**{k: x[i] for i, k in enumerate(self.free)})
+        f = fly(self.model, th, self.t_max, ts=self.ts, rtol=self.rtol, atol=self.rtol, wind=self.wind)
+        xy, tc, found = catch_point(f.t, f.position, f.reached, self.catch_height)
+        return xy, (tc, found)
+
+
+def _residual(s, prob: _Problem):
+    xy, aux = prob.catch(prob.to_x(s))
+    return xy - prob.target, aux
+
+
+@eqx.filter_jit
+def _solve(prob: _Problem, s0, max_iter: int, atol: float):
+    import optimistix as optx
+
+    solver = optx.LevenbergMarquardt(rtol=1e-8, atol=atol)
+    sol = optx.least_squares(_residual, solver, s0, args=prob, has_aux=True, max_steps=max_iter, throw=False)
+    return sol.value, sol.stats["num_steps"]
+
+
+@eqx.filter_jit
+def _catch_and_jac(prob: _Problem, x):
+    """The catch point and its forward-mode Jacobian in x (one pass, len(x) tangents)."""
+    jac, out = jax.jacfwd(lambda x_: (lambda o: (o[0], o))(prob.catch(x_)), has_aux=True)(x)
     return out, jac
