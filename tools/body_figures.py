@@ -31,7 +31,9 @@ def main():
     plot_body_flights(presets, title="body presets (uniform blades, momentum inflow)", path="docs/body_presets.png")
     for k, f in {**four, **presets}.items():
         s = jb.summarize(f)
-        print(f"{k}: far {s['far_m']:.1f} m, top {s['top_m']:.1f} m, catch {s['catch_m']:.2f} m at {s['t_catch_s']:.2f} s")
+        print(
+            f"{k}: far {s['far_m']:.1f} m, top {s['top_m']:.1f} m, catch {s['catch_m']:.2f} m at {s['t_catch_s']:.2f} s"
+        )
 
 
 if __name__ == "__main__":
