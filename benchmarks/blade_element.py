@@ -1,6 +1,6 @@
 """Cost and quadrature convergence of the general blade-element model (issue 12).
 
-Prints two tables and writes ``benchmarks/blade_element.json``:
+Prints two tables and writes ``benchmarks/results/blade_element.json``:
 
 1. quadrature: the four-wing case (momentum inflow) to t = 1.5 s, end position against 400
    trapezoid intervals, for Gauss 4-24 points and trapezoid 25-100 intervals;
@@ -87,7 +87,9 @@ def main():
             f"(blade element: {args.n_elements} Gauss points per blade, momentum inflow, {steps:.0f} accepted steps"
             f" per flight on average; cold call {cold:.1f} s)"
         )
-    Path(__file__).with_suffix(".json").write_text(json.dumps(res, indent=2) + "\n")
+    out = Path(__file__).parent / "results" / "blade_element.json"
+    out.parent.mkdir(exist_ok=True)
+    out.write_text(json.dumps(res, indent=2) + "\n")
 
 
 if __name__ == "__main__":
