@@ -191,6 +191,13 @@ def _sweep(args: argparse.Namespace) -> int:
     return 0
 
 
+def _case_throw(case, args: argparse.Namespace):
+    """The case's throw with the release flags the command line set (None: the case's value)."""
+    names = ("speed", "spin", "layover", "elevation", "disc_angle", "direction", "height")
+    over = {k: getattr(args, k, None) for k in names}
+    return case.throw.replace(**{k: float(v) for k, v in over.items() if v is not None}).validate()
+
+
 def _aim(args: argparse.Namespace) -> int:
     """``jaxboom aim``: the release that brings a case or body preset back; tolerance table and figure."""
     import json
@@ -203,15 +210,7 @@ def _aim(args: argparse.Namespace) -> int:
     from .plotting import plot_body_flights
 
     case = load_case(args.case or args.preset or DEFAULT_THROW_CASE)
-    over = dict(
-        speed=args.speed,
-        spin=args.spin,
-        layover=args.layover,
-        elevation=args.elevation,
-        disc_angle=args.disc_angle,
-        direction=args.direction,
-    )
-    guess = case.throw.replace(**{k: v for k, v in over.items() if v is not None}).validate()
+    guess = _case_throw(case, args)
     free = tuple(f.strip() for f in args.free.split(",") if f.strip())
     try:
         catch = tuple(float(c) for c in args.catch.split(","))
@@ -269,13 +268,7 @@ def _throw_case(args: argparse.Namespace) -> int:
 
     changes = {} if args.inflow is None else dict(inflow=args.inflow)
     case = load_case(args.case, **changes)
-    over = dict(speed=args.speed, spin=args.spin, layover=args.layover, elevation=args.elevation, height=args.height)
-    over = {k: v for k, v in over.items() if v is not None}
-    if args.direction:
-        over["direction"] = args.direction
-    if args.disc_angle is not None:
-        over["disc_angle"] = args.disc_angle
-    throw = case.throw.replace(**over).validate()
+    throw = _case_throw(case, args)
     t_max = case.t_max if args.max_time is None else args.max_time
     ts = np.linspace(0.0, t_max, int(round(t_max * 200)) + 1)  # 200 samples per second
     flight = fly(case.model, throw, t_max, ts=ts, wind=case.wind, rtol=1e-7, atol=1e-7)
@@ -399,7 +392,7 @@ def _throw(args: argparse.Namespace) -> int:
         radius=l,
         layover=args.layover,
         elevation=args.elevation,
-        direction=args.direction,
+        direction=0.0 if args.direction is None else args.direction,
         release_height=args.height,
     )
     t1 = args.max_time * V0 / l
@@ -524,7 +517,12 @@ def main(argv: list[str] | None = None) -> int:
     t.add_argument("--spin", type=float, help="spin, rev/s (default 10)")
     t.add_argument("--layover", type=float, help="disc angle from vertical, deg (default 20)")
     t.add_argument("--elevation", type=float, help="release angle above horizontal, deg (default 5)")
-    t.add_argument("--direction", type=float, default=0.0, help="azimuth of the throw, deg (+: to the left)")
+    t.add_argument(
+        "--direction",
+        type=float,
+        default=None,
+        help="azimuth of the throw, deg (+: to the left; default 0, or the case's)",
+    )
     t.add_argument("--height", type=float, help="release height, m (default 1.8)")
     t.add_argument("--mass", type=float, help="mass, g (default 100)")
     t.add_argument("--radius", type=float, help="tip radius, m (default 0.25)")

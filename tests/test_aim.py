@@ -11,33 +11,33 @@ jax.config.update("jax_enable_x64", True)
 
 
 @pytest.fixture(scope="module")
-def vee():
+def case():
     """The quad preset on a coarser quadrature (4 Gauss points, 2 inflow iterations): 4x cheaper."""
     return jb.load_case("quad", n_elements=4, inflow_iterations=2)
 
 
 @pytest.fixture(scope="module")
-def aimed(vee):
+def aimed(case):
     """Aim it from the preset's throw, which the coarser model does not bring back exactly."""
-    return aim_result(vee, vee.throw.replace(speed=float(vee.throw.speed) * 1.03))
+    return aim_result(case, case.throw.replace(speed=float(case.throw.speed) * 1.03))
 
 
 def aim_result(case, guess, **kw):
     return jb.aim(case.model, guess, free=("speed", "layover"), t_max=case.t_max, max_iter=10, **kw)
 
 
-def test_aim_brings_it_back(vee, aimed):
+def test_aim_brings_it_back(case, aimed):
     assert aimed.converged and aimed.returned, aimed.message
     assert aimed.error_m < 0.05
-    f = jb.fly(vee.model, aimed.throw, vee.t_max, ts=np.linspace(0, vee.t_max, int(vee.t_max * 100) + 1))
+    f = jb.fly(case.model, aimed.throw, case.t_max, ts=np.linspace(0, case.t_max, int(case.t_max * 100) + 1))
     s = jb.summarize(f)
     assert s["catch_m"] < 0.06  # flown again, independently: through catch height at the thrower
     # fixed variables stayed fixed
-    assert float(aimed.throw.spin) == float(vee.throw.spin)
-    assert float(aimed.throw.disc_angle) == float(vee.throw.disc_angle)
+    assert float(aimed.throw.spin) == float(case.throw.spin)
+    assert float(aimed.throw.disc_angle) == float(case.throw.disc_angle)
 
 
-def test_tolerance_table_matches_central_differences(vee, aimed):
+def test_tolerance_table_matches_central_differences(case, aimed):
     """Metres of catch-point movement per m/s and per degree, against central differences.
 
     The flights run at rtol 1e-6. Forward mode differentiates the solution with its accepted
@@ -45,10 +45,10 @@ def test_tolerance_table_matches_central_differences(vee, aimed):
     differ by up to 2.5% (measured, layover); the issue's 1e-3 needs tighter flights. A wrong
     unit (radians for degrees) or sign would miss by far more than the 5% allowed.
     """
-    ts = np.linspace(0, vee.t_max, int(vee.t_max * 100) + 1)
+    ts = np.linspace(0, case.t_max, int(case.t_max * 100) + 1)
 
     def catch(**ch):
-        f = jb.fly(vee.model, aimed.throw.replace(**ch), vee.t_max, ts=ts)
+        f = jb.fly(case.model, aimed.throw.replace(**ch), case.t_max, ts=ts)
         return np.asarray(catch_point(f.t, f.position, f.reached)[0])
 
     for i, (k, h) in enumerate([("speed", 0.05), ("layover", 0.1)]):
@@ -58,27 +58,27 @@ def test_tolerance_table_matches_central_differences(vee, aimed):
         assert aimed.tolerance[k][2] == pytest.approx(np.hypot(*aimed.jacobian[:, i]))
 
 
-def test_no_throw_in_the_bounds_comes_back(vee):
+def test_no_throw_in_the_bounds_comes_back(case):
     """Bounds that keep the throw far too slow: it says so and returns the closest one."""
-    t = vee.throw.replace(speed=8.0)
+    t = case.throw.replace(speed=8.0)
     r = aim_result(
-        vee,
+        case,
         t,
-        bounds=dict(speed=(7.0, 9.0), layover=(float(vee.throw.layover) - 1, float(vee.throw.layover) + 1)),
+        bounds=dict(speed=(7.0, 9.0), layover=(float(case.throw.layover) - 1, float(case.throw.layover) + 1)),
     )
     assert not r.converged
     assert "bound" in r.message or "no throw" in r.message
     assert 7.0 <= float(r.throw.speed) <= 9.0
 
 
-def test_aim_refuses_bad_input(vee):
+def test_aim_refuses_bad_input(case):
     with pytest.raises(ValueError, match="release variable"):
-        jb.aim(vee.model, vee.throw, free=("height",))
+        jb.aim(case.model, case.throw, free=("height",))
     with pytest.raises(ValueError, match="outside its bounds"):
-        jb.aim(vee.model, vee.throw, free=("speed",), bounds=dict(speed=(1.0, 2.0)))
+        jb.aim(case.model, case.throw, free=("speed",), bounds=dict(speed=(1.0, 2.0)))
     with pytest.raises(ValueError, match="not free"):
-        jb.aim(vee.model, vee.throw, free=("speed",), bounds=dict(spin=(1.0, 20.0)))
+        jb.aim(case.model, case.throw, free=("speed",), bounds=dict(spin=(1.0, 20.0)))
     with pytest.raises(TypeError, match="body model"):
-        jb.aim(jb.models.Strip(), vee.throw)
+        jb.aim(jb.models.Strip(), case.throw)
     with pytest.raises(ValueError, match="disc orientation"):
-        jb.aim(vee.model, vee.throw.replace(layover=80.0, disc_angle=-25.0))
+        jb.aim(case.model, case.throw.replace(layover=80.0, disc_angle=-25.0))

@@ -353,3 +353,27 @@ def test_semi_body_strip_loads_are_its_axisymmetric_special_case(n_wings):
         got = np.array([*F, *M]) / np.array([m * V0**2 / l] * 3 + [m * V0**2] * 3)
         want = np.array(ref)
         np.testing.assert_allclose(got, want, rtol=1e-5, atol=1e-6 * np.abs(want).max())
+
+
+def test_unreachable_disc_angle_saturates_with_finite_derivatives():
+    """Bug fixed for aim: a disc angle no yaw reaches gave NaN derivatives (clip under a sqrt).
+
+    Traced throws (inside a solver) cannot be refused, so the yaw saturates at 90 degrees: the
+    state is that of the nearest reachable disc angle, and its derivatives are finite.
+    """
+    th = Throw(speed=25.0, spin=10.0, layover=66.9, disc_angle=-22.2, elevation=2.4)  # |sin yaw| = 1.06
+    with pytest.raises(ValueError, match="disc orientation"):
+        jb.fly(BladeElement(jb.Boomerang.from_blades(n_blades=3, length=0.2, chord=0.05, mass=0.1)), th, 0.1)
+
+    def q_of(layover):
+        return initial_state(th.replace(layover=layover), 1).q
+
+    assert np.all(np.isfinite(np.asarray(jax.jacfwd(q_of)(66.9))))
+    st = initial_state(th, 1)
+    n = np.array(rotation(*np.asarray(st.q)))[:, 2]
+    v = np.asarray(st.velocity)
+    got = math.degrees(math.asin(v @ n / np.linalg.norm(v)))
+    el, lay = math.radians(2.4), math.radians(66.9)
+    nearest = math.degrees(math.asin(math.sin(el) * math.sin(lay) - math.cos(el) * math.cos(lay)))
+    assert got == pytest.approx(nearest, abs=1e-9)  # yaw at -90 degrees: the nearest reachable
+    assert math.degrees(math.asin(n[2])) == pytest.approx(66.9, abs=1e-9)  # the layover is kept

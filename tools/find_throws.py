@@ -64,13 +64,13 @@ def feasible(t: dict) -> np.ndarray:
     return np.abs(gap) <= 0.98 * np.cos(r(t["elevation"])) * np.cos(r(t["layover"]))
 
 
-def fly_many(case, throws: dict, rtol: float, chunk: int = 64, max_steps: int = 200_000) -> list[dict]:
+def fly_many(case, throws: dict, rtol: float, lanes: int = 64, max_steps: int = 200_000) -> list[dict]:
     """Summaries of the throws ``throws`` (dict of equal-length arrays) of ``case``."""
     import jaxboom as jb
 
     ok = feasible(throws)
     if not ok.all():  # throws no disc can make: reported as never coming back
-        inner = iter(fly_many(case, {k: v[ok] for k, v in throws.items()}, rtol, chunk, max_steps) if ok.any() else [])
+        inner = iter(fly_many(case, {k: v[ok] for k, v in throws.items()}, rtol, lanes, max_steps) if ok.any() else [])
         bad = dict(
             catch_m=np.nan, closest_m=1e3, far_m=0.0, t_catch_s=np.nan, catch_speed_mps=np.nan, release_speed_mps=0.0
         )
@@ -86,7 +86,7 @@ def fly_many(case, throws: dict, rtol: float, chunk: int = 64, max_steps: int = 
         rtol=rtol,
         atol=rtol,
         max_steps=max_steps,
-        lanes=chunk,
+        lanes=lanes,
     )
     return [jb.summarize(jax.tree_util.tree_map(lambda x, i=i: x[i], f)) for i in range(len(part["speed"]))]
 
