@@ -3,14 +3,23 @@ PYTHON ?= python3
 VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
+# the lowest supported versions (constraints-lowest.txt), in a second environment
+LOW_VENV  := .venv-lowest
+LOW_STAMP := $(LOW_VENV)/.installed
 
-.PHONY: demo test test-fast lint derive figures bench clean
+.PHONY: demo test test-fast test-lowest lint docs derive figures bench clean
 
 $(STAMP): pyproject.toml constraints.txt
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
 	$(PY) -m pip install --quiet -e ".[dev]" -c constraints.txt
 	touch $(STAMP)
+
+$(LOW_STAMP): pyproject.toml constraints-lowest.txt
+	$(PYTHON) -m venv $(LOW_VENV)
+	$(LOW_VENV)/bin/python -m pip install --quiet --upgrade pip
+	$(LOW_VENV)/bin/python -m pip install --quiet -e ".[dev]" -c constraints-lowest.txt
+	touch $(LOW_STAMP)
 
 ## demo: fly the paper's boomerang with both models; CSV, PNG and a summary in out/
 demo: $(STAMP)
@@ -19,6 +28,10 @@ demo: $(STAMP)
 ## test: the whole suite (slow tail included), 2 workers
 test: $(STAMP)
 	$(PY) -m pytest -n 2 --dist loadfile --durations=20
+
+## test-lowest: the whole suite again on the lowest supported versions (jax 0.7.2, ...), 2 workers
+test-lowest: $(LOW_STAMP)
+	$(LOW_VENV)/bin/python -m pytest -n 2 --dist loadfile --durations=10
 
 ## test-fast: skip tests marked slow
 test-fast: $(STAMP)
@@ -32,6 +45,10 @@ bench: $(STAMP)
 lint: $(STAMP)
 	$(VENV)/bin/ruff check jaxboom tests tools benchmarks examples
 
+## docs: build the API reference from the docstrings (mkdocs.yml, mkdocstrings), warnings are errors; out/site
+docs: $(STAMP)
+	$(VENV)/bin/mkdocs build --strict -d out/site
+
 ## derive: rerun the sympy derivation (rewrites tests/data/derived_loads.json, docs/derivation_report.md)
 derive: $(STAMP)
 	$(PY) tools/derive_averaged.py
@@ -41,4 +58,4 @@ figures: $(STAMP)
 	$(VENV)/bin/jaxboom paper --out out --quiet && cp out/paper_flight.png docs/paper_flight.png
 
 clean:
-	rm -rf $(VENV) out .pytest_cache .hypothesis
+	rm -rf $(VENV) $(LOW_VENV) out .pytest_cache .hypothesis

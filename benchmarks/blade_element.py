@@ -50,9 +50,10 @@ def main():
     ap.add_argument("--skip-quadrature", action="store_true", help="only the cost table")
     args = ap.parse_args()
     import jaxboom as jb
+    from jaxboom._compat import enable_x64
 
     res = {"quadrature": {}, "cost": {}}
-    with jax.enable_x64(True):
+    with enable_x64(True):
         if not args.skip_quadrature:
             _quadrature(jb, res)
         B = args.batch

@@ -35,6 +35,7 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--out", default="benchmarks/results")
     ap.add_argument("--batch", type=int, default=64)
+    ap.add_argument("--fits-only", action="store_true", help="only the single-fit table (lm against optx-lm)")
     args = ap.parse_args()
     P, S = jb.Params.paper(), jb.State.paper()
     ts = np.linspace(0.0, 3000.0, 201)[1:]
@@ -42,6 +43,7 @@ def main():
     res = {}
     configs = [
         ("fused", "lm", dict()),
+        ("fused", "optx-lm", dict()),  # optimistix's Levenberg-Marquardt on the same residuals
         ("fused", "lm", dict(rtol=3e-5, atol=3e-8)),
         ("fused", "lbfgs", dict()),
         ("diffrax", "lm", dict(rtol=1e-8, atol=1e-10)),
@@ -64,6 +66,9 @@ def main():
             f" {int(r2.n_steps)} iterations, (estimate - truth) / stderr = {np.round((est - truth) / sd, 2)}",
             flush=True,
         )
+    if args.fits_only:
+        _write(args, res)
+        return
     clean = jb.synthetic_observations(P, S, ts)
     sets = clean[None] + 0.1 * np.random.default_rng(0).standard_normal((args.batch,) + clean.shape)
     for engine in ("fused",):
@@ -127,6 +132,10 @@ def main():
         )
         print(ident[-1])
     res["identifiability"] = ident
+    _write(args, res)
+
+
+def _write(args, res):
     res["meta"] = dict(
         machine=platform.processor() or platform.machine(),
         cpus=os.cpu_count(),
@@ -135,8 +144,9 @@ def main():
     )
     out = pathlib.Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    (out / "fitting.json").write_text(json.dumps(res, indent=1))
-    print(f"wrote {out / 'fitting.json'}")
+    name = "fitting_fits.json" if args.fits_only else "fitting.json"
+    (out / name).write_text(json.dumps(res, indent=1))
+    print(f"wrote {out / name}")
 
 
 if __name__ == "__main__":

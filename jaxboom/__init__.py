@@ -8,13 +8,20 @@ Public API:
 
 - :class:`Params`, :class:`State`: pytrees of parameters and state (dimensionless);
 - :func:`simulate` -> :class:`Trajectory` with a per-flight :class:`Status`;
-- :func:`simulate_fast`: fused batched solvers (IMEX KenCarp4, Dopri5) for the averaged
-  model, final state only, the fastest way to fly many boomerangs;
+- :func:`simulate_fast`: the fused batched engine (IMEX KenCarp4, Dopri5) for every model,
+  with saves, wind, ground events and on-the-fly metrics, the fastest way to fly many
+  boomerangs (every job below runs on it);
 - :func:`simulate_batch` (chunked, compiled once, sharded over local devices) and
   :func:`sweep` (declarative Monte-Carlo sweeps to a resumable Parquet/CSV table);
-- :mod:`jaxboom.models`: ``averaged`` (corrected closed form, ``loads``) and ``printed``;
+- :mod:`jaxboom.models`: ``averaged`` (corrected closed form, ``loads``), ``printed`` (the
+  paper's equations as printed), ``strip`` (quadrature over the blade angle), ``blade``
+  (unaveraged), their coefficient laws, and ``BladeElement`` (the general model);
 - :class:`Loads`, :func:`rigid_body_rhs`: the rigid-body core shared by the models;
-- :func:`preset` (``"cross"``, ``"tri"``): real-sized boomerangs and throws that come back;
+- :func:`preset`: real-sized boomerangs and throws that come back. ``"cross"``, ``"tri"``,
+  ``"cross_long"``, ``"tri_long"`` (:data:`PRESETS`) give a :class:`Preset` of the strip model
+  (SI units); the blade-element body presets ``"vee"`` and ``"quad"`` give a :class:`Case` of
+  the general model (fly it with :func:`fly`);
+- :class:`PhysicalParams`, :func:`trajectory_si`: SI units to and from the dimensionless model;
 - :func:`flight_summary`: closest return, top height, final speeds;
 - :func:`fit`, :func:`fit_batch` -> :class:`FitResult`: coefficients from observed positions
   (optax L-BFGS, Adam, or Levenberg-Marquardt), with Gauss-Newton standard errors;
@@ -38,6 +45,7 @@ from ._fit import FitResult, fit, fit_batch, load_observations, synthetic_observ
 from ._fly import Flight, fly, summarize
 from ._fused import simulate_fast
 from ._metrics import FlightSummary, flight_summary
+from ._options import Integrator, ToleranceWarning, default_tolerances
 from ._params import Params
 from ._physical import PhysicalParams, trajectory_si
 from ._polar import Polar, naca0012
@@ -73,6 +81,9 @@ __all__ = [
     "Status",
     "Loads",
     "simulate",
+    "Integrator",
+    "ToleranceWarning",
+    "default_tolerances",
     "simulate_batch",
     "simulate_fast",
     "sweep",

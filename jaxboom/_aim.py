@@ -26,6 +26,8 @@ import jax.numpy as jnp
 import numpy as np
 
 from ._body import Throw
+from ._checks import check_count, check_scalar, real_array
+from ._options import Integrator, resolve_integrator
 
 __all__ = ["aim", "AimResult", "AIM_VARIABLES", "catch_point"]
 
@@ -51,6 +53,28 @@ class AimResult(NamedTuple):
     - ``tolerance``: {variable: (dx, dy, |d|)}, metres of catch-point movement per unit
       (m/s, rev/s or degree) at the solution; ``jacobian`` (2, k) the same numbers;
     - ``first_guess``: the throw aim started from.
+
+    Attributes:
+        throw: the aimed :class:`jaxboom.Throw`.
+        residual_m: catch point minus target (x, y), m.
+        error_m: |residual_m|, m.
+        returned: whether the flight comes down through catch height after its far point.
+        converged: ``error_m < tol`` and returned.
+        iterations: Levenberg-Marquardt steps taken.
+        message: plain words.
+        tolerance: {variable: (dx, dy, |d|)}, m per m/s, rev/s or degree.
+        jacobian: (2, k), d(catch point)/d(free variables) in those units.
+        first_guess: the throw aim started from.
+
+    Example:
+        >>> b = jb.Boomerang.from_blades(n_blades=3, length=0.25, chord=0.05, mass=0.09, tip_mass=0.005)
+        >>> model = jb.models.BladeElement(b, inflow="none", n_elements=4)   # cheap, for the example
+        >>> throw = jb.Throw(speed=24.0, spin=11.0, layover=20.0)
+        >>> res = jb.aim(model, throw, free=("speed",), t_max=1.0, max_iter=1, save_dt=0.05)   # 1 s: no return yet
+        >>> res.message   # doctest: +ELLIPSIS
+        'no throw found within the bounds comes down through catch height...'
+        >>> res.jacobian.shape, res.first_guess == throw
+        ((2, 1), True)
     """
 
     throw: Throw
@@ -93,24 +117,32 @@ def catch_point(t, position, reached, catch_height: float = 1.5):
 
 
 def _check_free(free, bounds, throw):
+    if isinstance(free, str) or not isinstance(free, (tuple, list)):
+        raise TypeError(f"aim: free must be a tuple of release variables from {list(AIM_VARIABLES)}, got {free!r}")
     free = tuple(free)
     if not free:
         raise ValueError("aim: free must name at least one release variable")
     for k in free:
-        if k not in AIM_VARIABLES:
-            raise ValueError(f"aim: {k!r} is not a release variable; choose from {list(AIM_VARIABLES)}")
+        if not isinstance(k, str) or k not in AIM_VARIABLES:
+            raise ValueError(f"aim: free names {k!r}, not a release variable; choose from {list(AIM_VARIABLES)}")
     if len(set(free)) != len(free):
         raise ValueError(f"aim: free names a variable twice: {free}")
+    if bounds is not None and not isinstance(bounds, dict):
+        raise TypeError(f"aim: bounds must be a dict {{variable: (lo, hi)}}, got {type(bounds).__name__}")
     bounds = dict(bounds or {})
     for k in bounds:
         if k not in free:
             raise ValueError(f"aim: bounds given for {k!r}, which is not free ({free})")
     out = {}
     for k in free:
-        lo, hi = (float(v) for v in bounds.get(k, AIM_VARIABLES[k][1]))
+        pair = bounds.get(k, AIM_VARIABLES[k][1])
+        try:
+            lo, hi = (float(v) for v in pair)
+        except (TypeError, ValueError):
+            raise ValueError(f"aim: bounds for {k} must be a pair (lo, hi) of numbers, got {pair!r}") from None
         x0 = float(getattr(throw, k))
-        if not lo < hi:
-            raise ValueError(f"aim: bounds for {k} must have lo < hi, got ({lo}, {hi})")
+        if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi):
+            raise ValueError(f"aim: bounds for {k} must be finite with lo < hi, got ({lo}, {hi})")
         if not lo <= x0 <= hi:
             raise ValueError(f"aim: the first guess {k} = {x0} lies outside its bounds ({lo}, {hi})")
         out[k] = (lo, hi)
@@ -128,9 +160,11 @@ def aim(
     t_max: float = 8.0,
     tol: float = 0.05,
     max_iter: int = 40,
-    rtol: float = 1e-6,
+    rtol: float | None = None,
     save_dt: float = 0.01,
     wind=None,
+    atol: float | None = None,
+    integrator: Integrator | None = None,
 ) -> AimResult:
     """The release that brings ``model``'s boomerang back to ``catch`` at catch height.
 
@@ -142,23 +176,73 @@ def aim(
             stay as in ``throw``.
         bounds: {variable: (lo, hi)} in m/s, rev/s or degrees (defaults in :data:`AIM_VARIABLES`).
         catch: the catch point (x, y), m, world axes (the thrower is at the origin).
-        catch_height: m. t_max: s, the longest flight. tol: catch error (m) that counts as
-            converged. max_iter: Levenberg-Marquardt steps. rtol: the flights' tolerance.
+        catch_height: the height of the catch, m.
+        t_max: s, the longest flight.
+        tol: catch error (m) that counts as converged.
+        max_iter: Levenberg-Marquardt steps.
+        rtol: the flights' relative tolerance (default as in :func:`jaxboom.fly`: 1e-6 in
+            float64).
+        atol: the flights' absolute tolerance (default 1e-6 in float64).
+        integrator: the flights' method, tolerances and step limit as one
+            :class:`jaxboom.Integrator` (instead of ``rtol``/``atol``; not both).
         save_dt: s between the dense saves the crossing is interpolated from.
+        wind: steady wind (m/s, world axes), (3,).
+
+    The residual is the horizontal catch point minus ``catch``: where the flight comes down
+    through ``catch_height`` after its farthest point (linear between the saves, so it is
+    differentiable in the release). The free variables move inside their bounds through
+    x = lo + (hi - lo) (1 - cos(pi s)) / 2 of an unbounded s, and optimistix's
+    Levenberg-Marquardt solves in s with forward-mode Jacobians through the flight.
 
     Returns:
         An :class:`AimResult`. It never raises for a throw that does not come back: ``returned``
         and ``message`` say so, and ``throw`` is the closest found.
+
+    Raises:
+        TypeError: ``model`` not a body model, ``throw`` not a :class:`jaxboom.Throw`, or
+            ``free``/``bounds`` of the wrong type.
+        ValueError: an unknown, repeated or missing free variable; bounds that are not
+            finite pairs with lo < hi, or that exclude the first guess; a batched throw; a
+            non-positive ``t_max``, ``save_dt`` or ``tol``, or ``max_iter < 1``; a bad
+            ``catch`` or ``wind``; or a throw out of range.
+
+    Example:
+        >>> b = jb.Boomerang.from_blades(n_blades=3, length=0.25, chord=0.05, mass=0.09, tip_mass=0.005)
+        >>> model = jb.models.BladeElement(b, inflow="none", n_elements=4)   # cheap, for the example
+        >>> throw = jb.Throw(speed=24.0, spin=11.0, layover=20.0)
+        >>> res = jb.aim(model, throw, free=("speed",), t_max=1.0, max_iter=1, save_dt=0.05)   # 1 s: no return yet
+        >>> res.returned, res.converged, res.iterations
+        (False, False, 1)
+        >>> dx, dy, d = res.tolerance["speed"]   # catch-point movement per 1 m/s of speed
+        >>> round(d, 2)
+        1.8
     """
     if not hasattr(model, "rates"):
         raise TypeError(f"aim: model must be a body model (e.g. a Case's model), got {type(model).__name__}")
     from ._body import check_throw_geometry
 
+    opts = resolve_integrator("aim", integrator, loose=dict(rtol=rtol, atol=atol), units="si", default_method="dopri5")
+    if not isinstance(throw, Throw):
+        raise TypeError(f"aim: throw must be a jaxboom.Throw (the first guess), got {type(throw).__name__}")
     throw = throw.validate()
+    batched = [k for k in Throw._fields if np.ndim(getattr(throw, k)) != 0]
+    if batched:
+        raise ValueError(f"aim: throw must be one release (scalar fields), got batched fields {batched}")
     check_throw_geometry(throw)
     free, box = _check_free(free, bounds, throw)
-    if not (t_max > 0 and save_dt > 0 and tol > 0 and max_iter >= 1):
-        raise ValueError("aim: t_max, save_dt and tol must be positive and max_iter >= 1")
+    for name, v in (("t_max", t_max), ("save_dt", save_dt), ("tol", tol)):
+        check_scalar("aim", name, v, lo=0.0)
+    check_scalar("aim", "catch_height", catch_height)
+    max_iter = check_count("aim", "max_iter", max_iter)
+    if float(t_max) / float(save_dt) > 1e6:
+        raise ValueError(f"aim: save_dt must be >= t_max / 1e6 = {float(t_max) / 1e6:g} s (at most 1e6 saves)")
+    c = real_array("aim", "catch", catch)
+    if c.shape != (2,) or not np.all(np.isfinite(c)):
+        raise ValueError(f"aim: catch must be the catch point (x, y) in m, 2 finite numbers, got {catch!r}")
+    if wind is not None:
+        w = real_array("aim", "wind", wind)
+        if w.shape != (3,) or not np.all(np.isfinite(w)):
+            raise ValueError(f"aim: wind must be 3 finite numbers (m/s, world axes), got {wind!r}")
     target = jnp.asarray(catch, float).reshape(2)
     ts = jnp.linspace(0.0, t_max, int(round(t_max / save_dt)) + 1)
     lo = jnp.asarray([box[k][0] for k in free])
@@ -177,7 +261,7 @@ def aim(
         wind=None if wind is None else jnp.asarray(wind, float),
         free=free,
         t_max=float(t_max),
-        rtol=float(rtol),
+        integrator=opts,
         catch_height=float(catch_height),
     )
     s_end, n_steps = _solve(prob, s0, int(max_iter), float(0.2 * tol))
@@ -218,7 +302,7 @@ class _Problem(eqx.Module):
     wind: jax.Array | None
     free: tuple = eqx.field(static=True)
     t_max: float = eqx.field(static=True)
-    rtol: float = eqx.field(static=True)
+    integrator: Integrator = eqx.field(static=True)
     catch_height: float = eqx.field(static=True)
 
     def to_x(self, s):
@@ -228,7 +312,7 @@ class _Problem(eqx.Module):
         from ._fly import fly
 
         th = self.throw.replace(**{k: x[i] for i, k in enumerate(self.free)})
-        f = fly(self.model, th, self.t_max, ts=self.ts, rtol=self.rtol, atol=self.rtol, wind=self.wind)
+        f = fly(self.model, th, self.t_max, ts=self.ts, wind=self.wind, integrator=self.integrator, devices=1)
         xy, tc, found = catch_point(f.t, f.position, f.reached, self.catch_height)
         return xy, (tc, found)
 

@@ -51,7 +51,29 @@ def normalise(q: Float[Array, "... 4"]) -> Float[Array, "... 4"]:
 
 
 def quat_from_euler(theta: ArrayLike, sigma: ArrayLike, psi: ArrayLike) -> Float[Array, "... 4"]:
-    """Unit quaternion of R = Ry(theta) Rx(sigma) Rz(psi) (angles in radians)."""
+    """Unit quaternion of R = Ry(theta) Rx(sigma) Rz(psi) (angles in radians).
+
+    R maps semi-body components (xi, eta, zeta) to fixed components (X, Y, Z), X up
+    (Kuleshov 2010, sec. 1.1). The quaternion is q = q_y(theta) (x) q_x(sigma) (x) q_z(psi),
+    stored (w, x, y, z).
+
+    Args:
+        theta: rotation about the fixed Y axis, rad.
+        sigma: rotation about the once-rotated X axis, rad (the paper's Euler form is
+            singular at sigma = +-pi/2; the quaternion is not).
+        psi: rotation about zeta, the disc's normal, rad.
+
+    Returns:
+        Array of shape ``(..., 4)``: the unit quaternion (w, x, y, z), broadcast over the
+        leading axes of the three angles.
+
+    Example:
+        >>> q = jb.quat_from_euler(jnp.pi / 6, 0.0, 0.0)   # the paper's launch tilt
+        >>> print(q.round(4))
+        [0.9659 0.     0.2588 0.    ]
+        >>> jb.quat_from_euler(jnp.array([0.1, 0.2]), 0.3, -0.4).shape
+        (2, 4)
+    """
     theta, sigma, psi = jnp.broadcast_arrays(*(jnp.asarray(a) for a in (theta, sigma, psi)))
     zero = jnp.zeros_like(theta)
     qy = jnp.stack([jnp.cos(theta / 2), zero, jnp.sin(theta / 2), zero], axis=-1)
@@ -61,7 +83,25 @@ def quat_from_euler(theta: ArrayLike, sigma: ArrayLike, psi: ArrayLike) -> Float
 
 
 def rotation_matrix(q: Float[Array, "... 4"]) -> Float[Array, "... 3 3"]:
-    """R(q): semi-body components -> fixed components. Trig-free; q need not be unit."""
+    """R(q): the rotation matrix taking semi-body components to fixed components.
+
+    Its rows are (p1, p2, p3), (lambda1, lambda2, lambda3), (delta1, delta2, delta3) in the
+    paper's notation; the first row is the vertical X (up). Trig-free; q is normalised inside,
+    so it need not be a unit quaternion.
+
+    Args:
+        q: quaternion(s) (w, x, y, z), shape ``(..., 4)``.
+
+    Returns:
+        Array of shape ``(..., 3, 3)``: R with (X, Y, Z) = R (xi, eta, zeta).
+
+    Example:
+        >>> R = jb.rotation_matrix(jb.quat_from_euler(jnp.pi / 6, 0.0, 0.0))
+        >>> print(R.round(4))
+        [[ 0.866  0.     0.5  ]
+         [ 0.     1.     0.   ]
+         [-0.5    0.     0.866]]
+    """
     w, x, y, z = jnp.moveaxis(q, -1, 0)
     s = 2.0 / (w * w + x * x + y * y + z * z)
     rows = [
@@ -80,11 +120,23 @@ def first_row(q: Float[Array, "... 4"]) -> tuple[Array, Array, Array]:
 
 
 def euler_from_quat(q: Float[Array, "... 4"]) -> Float[Array, "... 3"]:
-    """(theta, sigma, psi) with R(q) = Ry(theta) Rx(sigma) Rz(psi).
+    """The paper's Euler angles (theta, sigma, psi) with R(q) = Ry(theta) Rx(sigma) Rz(psi).
 
     sigma = asin(-lambda3) in [-pi/2, pi/2]; theta = atan2(p3, delta3); psi = atan2(lambda1,
     lambda2). At sigma = +-pi/2 theta and psi are not separately defined (gimbal lock): the
     values returned there are a valid but arbitrary split.
+
+    Args:
+        q: quaternion(s) (w, x, y, z), shape ``(..., 4)``; need not be unit.
+
+    Returns:
+        Array of shape ``(..., 3)``: (theta, sigma, psi) in radians, the inverse of
+        :func:`quat_from_euler` for sigma in (-pi/2, pi/2).
+
+    Example:
+        >>> q = jb.quat_from_euler(0.1, 0.3, -0.4)
+        >>> print(jb.euler_from_quat(q).round(6))
+        [ 0.1  0.3 -0.4]
     """
     R = rotation_matrix(q)
     sigma = jnp.arcsin(jnp.clip(-R[..., 1, 2], -1.0, 1.0))

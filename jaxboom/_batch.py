@@ -11,6 +11,8 @@ import jax.numpy as jnp
 import numpy as np
 from jax.sharding import Mesh, NamedSharding, PartitionSpec
 
+from ._checks import real_array
+from ._options import check_devices, resolve_integrator
 from ._params import Params
 from ._simulate import Trajectory, simulate, validate_flight
 from ._state import State
@@ -114,14 +116,32 @@ def simulate_batch(
     - ``engine="diffrax"``: the reference path, a compiled ``jax.vmap(simulate)`` per chunk,
       sharded over ``devices``; ``kwargs`` go to :func:`jaxboom.simulate`. Default chunk: 1024.
 
-    The tolerances default to :func:`jaxboom.simulate`'s (rtol 1e-8, atol 1e-10) on both
-    engines. With several local JAX devices (CPU cores exposed with
+    The integration settings (``method``, ``rtol``, ``atol``, ``dt0``, ``max_steps`` or one
+    ``integrator=``:class:`jaxboom.Integrator`) default as everywhere (rtol 1e-6, atol 1e-9 in
+    float64) on both engines. With several local JAX devices (CPU cores exposed with
     ``XLA_FLAGS=--xla_force_host_platform_device_count=N`` set before JAX starts) the chunk
     size is rounded up to a multiple of ``devices``.
 
     A failing lane never spoils the others: each has its own :class:`Status`. ``on_chunk``,
     if given, is called as ``on_chunk(start, stop, traj_chunk)`` after each chunk (host
     arrays), e.g. to write results incrementally.
+
+    Args:
+        params: :class:`Params`; each field a scalar or an array of shape (B,).
+        state0: :class:`State`; each field a scalar or (B,) (``q``: (4,) or (B, 4)).
+        t1: final time tau (> t0), the same for every flight.
+        ts: save times, (n,) shared or (B, n) per flight (the fused engine), or None for
+            the final states only.
+        model: any model of :func:`jaxboom.simulate` (a name or a callable).
+        engine: ``"fused"`` (:func:`jaxboom.simulate_fast`) or ``"diffrax"`` (``jax.vmap`` of
+            :func:`jaxboom.simulate`).
+        chunk_size: flights per compiled call (default 16384 fused, 1024 diffrax).
+        devices: local JAX devices to use (default ``None``: all).
+        progress: show a tqdm progress bar (throws per second).
+        on_chunk: ``on_chunk(start, stop, traj_chunk)``, called after each chunk.
+        **kwargs: passed to the engine's entry point: the integration settings (``method``,
+            ``rtol``, ``atol``, ``dt0``, ``max_steps`` or ``integrator``) and the options
+            listed above.
 
     Returns:
         the batched :class:`Trajectory`, leaves with a leading axis B, as numpy arrays.
@@ -138,6 +158,8 @@ def simulate_batch(
         >>> batch = jb.simulate_batch(p, jb.State.paper(), 200.0, rtol=1e-6, atol=1e-9)
         >>> batch.final.u.shape
         (8,)
+        >>> batch.messages()[:2]   # one status per flight
+        ['reached t1', 'reached t1']
     """
     if not isinstance(params, Params) or not isinstance(state0, State):
         raise TypeError("simulate_batch takes a jaxboom.Params and a jaxboom.State")
@@ -148,16 +170,25 @@ def simulate_batch(
     if isinstance(chunk_size, bool) or not (isinstance(chunk_size, int) and chunk_size >= 1):
         raise ValueError(f"simulate_batch: chunk_size must be a positive integer, got {chunk_size!r}")
     n = batch_size_of(params, state0)
-    n_dev = len(jax.devices()) if devices is None else devices
-    if isinstance(n_dev, bool) or not (isinstance(n_dev, int) and 1 <= n_dev <= len(jax.devices())):
-        raise ValueError(f"simulate_batch: devices must be an integer in [1, {len(jax.devices())}], got {devices!r}")
+    n_dev = check_devices("simulate_batch", devices)
     chunk = min(chunk_size, n)
     chunk = int(math.ceil(chunk / n_dev) * n_dev)
-    kwargs.setdefault("rtol", 1e-8)
-    kwargs.setdefault("atol", 1e-10)
+    opts = resolve_integrator(
+        "simulate_batch",
+        kwargs.pop("integrator", None),
+        loose={k: kwargs.pop(k, None) for k in ("method", "rtol", "atol", "dt0", "max_steps")},
+        default_method="kencarp4" if engine == "fused" else None,
+    )
+    kwargs.update(rtol=opts.rtol, atol=opts.atol, max_steps=opts.max_steps)
+    if opts.dt0 is not None:
+        kwargs["dt0"] = opts.dt0
+    if opts.method is not None:
+        kwargs["method"] = opts.method
     wind = kwargs.pop("wind", None)
+    if on_chunk is not None and not callable(on_chunk):
+        raise TypeError(f"simulate_batch: on_chunk must be callable as on_chunk(start, stop, traj), got {on_chunk!r}")
     if wind is not None:
-        w = np.asarray(wind, dtype=float)
+        w = real_array("simulate_batch", "wind", wind)
         if w.shape not in ((3,), (n, 3)) or not np.all(np.isfinite(w)):
             raise ValueError(f"simulate_batch: wind must be 3 finite numbers or shape ({n}, 3), got shape {w.shape}")
     # every row is validated before anything compiles or flies
@@ -249,6 +280,13 @@ def _diffrax_chunks(params, state0, t1, ts, model, n, chunk, n_dev, wind, kwargs
         model=model,
         **kwargs,
     )
+    # validate_flight saw row 0 only: the launch height is per row (every row, before any chunk)
+    x1 = np.broadcast_to(np.asarray(state0.X1), (n,))
+    if kwargs.get("stop_at_ground", True) and np.any(x1 <= 0):
+        bad = int(np.argmax(x1 <= 0))
+        raise ValueError(
+            f"State.X1 must be > 0 when stop_at_ground=True (launch height); row {bad} has X1 = {float(x1[bad])}"
+        )
     if wind is not None:
         kwargs = dict(kwargs, wind=tuple(float(v) for v in np.asarray(wind)))
     key = _key(t1, ts, dict(model=model, **kwargs))

@@ -41,6 +41,21 @@ class BodyState(NamedTuple):
     - ``velocity`` (m/s), world frame;
     - ``q``: unit quaternion (w, x, y, z), body -> world;
     - ``omega`` (rad/s): angular velocity in body axes.
+
+    :func:`jaxboom.fly` makes one from a :class:`Throw` (or takes one instead of a throw) and
+    returns them in :class:`jaxboom.Flight`.
+
+    Attributes:
+        position: m, world frame (x forward, y left, z up), shape ``(..., 3)``.
+        velocity: m/s, world frame, shape ``(..., 3)``.
+        q: unit quaternion (w, x, y, z), body -> world, shape ``(..., 4)``.
+        omega: rad/s, angular velocity in body axes, shape ``(..., 3)``.
+
+    Example:
+        >>> s = jb.BodyState(position=jnp.array([0.0, 0.0, 1.5]), velocity=jnp.array([24.0, 0.0, 0.0]),
+        ...                  q=jnp.array([1.0, 0.0, 0.0, 0.0]), omega=jnp.array([0.0, 0.0, 2 * jnp.pi * 11.0]))
+        >>> float(s.speed), round(float(s.spin), 6)   # m/s, rev/s
+        (24.0, 11.0)
     """
 
     position: Float[Array, "*batch 3"]
@@ -50,6 +65,7 @@ class BodyState(NamedTuple):
 
     @property
     def speed(self) -> Float[Array, "*batch"]:
+        """|velocity|, m/s."""
         return jnp.linalg.norm(self.velocity, axis=-1)
 
     @property
@@ -129,6 +145,25 @@ class Throw(NamedTuple):
     - ``height`` (m): release height;
     - ``blade_angle`` (deg): the body x axis (the first blade) measured about the spin axis
       from the aft direction of the velocity in the disc plane.
+
+    Attributes:
+        speed: release speed, m/s (> 0; default 25).
+        spin: rev/s (>= 0; default 10).
+        layover: deg in (-90, 90) from vertical (default 15).
+        elevation: deg in (-90, 90) above the horizontal (default 0).
+        direction: deg, azimuth from +x, positive to the left (default 0).
+        disc_angle: deg in (-90, 90) between the velocity and the disc plane (default 0).
+        height: release height, m (>= 0; default 1.5).
+        blade_angle: deg, the first blade's angle about the spin axis (default 0).
+
+    Example:
+        >>> throw = jb.Throw(speed=24.0, spin=11.0, layover=20.0)
+        >>> throw.replace(spin=12.0).spin
+        12.0
+        >>> jb.Throw(speed=-1.0).validate()
+        Traceback (most recent call last):
+        ...
+        ValueError: Throw.speed must lie in (0, inf), got -1.0
     """
 
     speed: ArrayLike = 25.0
@@ -141,12 +176,31 @@ class Throw(NamedTuple):
     blade_angle: ArrayLike = 0.0
 
     def replace(self, **changes) -> Throw:
+        """A copy with ``changes`` applied (not validated: see :meth:`validate`).
+
+        Args:
+            **changes: new values of fields, by name.
+
+        Returns:
+            Throw: the copy.
+
+        Raises:
+            ValueError: an unknown field name.
+        """
         unknown = set(changes) - set(self._fields)
         if unknown:
             raise ValueError(f"Throw has no field(s) {sorted(unknown)}; fields are {list(self._fields)}")
         return self._replace(**changes)
 
     def validate(self) -> Throw:
+        """Check concrete fields against the ranges of the class docstring (traced ones pass).
+
+        Returns:
+            Throw: ``self``, so it chains.
+
+        Raises:
+            ValueError: a field out of its range or not finite (the message names it).
+        """
         check_field("Throw", "speed", self.speed, lo=0.0)
         check_field("Throw", "spin", self.spin, lo=0.0, lo_open=False)
         check_field("Throw", "layover", self.layover, lo=-90.0, hi=90.0, lo_open=True, hi_open=True)

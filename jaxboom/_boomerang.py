@@ -39,17 +39,17 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Float
 
-from ._checks import check_field, is_concrete
+from ._checks import check_count, check_field, is_concrete, real_array
 from ._polar import Polar, naca0012
 
 __all__ = ["Boomerang", "Elements"]
 
 
 def _blades(x, n, name):
-    a = jnp.asarray(x, dtype=float)
+    a = jnp.asarray(real_array("Boomerang", name, x) if is_concrete(x) else x, dtype=float)
     if a.ndim == 0:
         a = jnp.full((n,), a)
-    if a.shape[0] != n:
+    if a.shape != (n,):
         raise ValueError(f"Boomerang.{name}: expected {n} values (one per blade), got shape {a.shape}")
     return a
 
@@ -82,7 +82,7 @@ def _rule(n: int, rule: str):
 def _check_inertia(I):
     if not is_concrete(I):
         return
-    I = np.asarray(I, float)
+    I = real_array("Boomerang", "inertia", I).astype(float)
     if I.shape != (3, 3) or not np.all(np.isfinite(I)):
         raise ValueError(f"Boomerang.inertia must be a finite 3x3 tensor, got shape {I.shape}")
     if not np.allclose(I, I.T, rtol=1e-9, atol=1e-12):
@@ -105,6 +105,41 @@ class Boomerang(eqx.Module):
 
     Per-blade fields have shape (N,) (``root``, ``offset``: (N, 3)); angles in radians,
     lengths in metres, mass in kg, inertia in kg m^2 (body axes, about the centre of mass).
+
+    Build one with :meth:`from_blades` (angles in degrees there, mass properties from the
+    planform) or from a case file (:func:`jaxboom.load_case`); fly it with
+    ``jaxboom.fly(jaxboom.models.BladeElement(boomerang), throw, t_max)``.
+
+    Attributes:
+        root: where each blade starts, m, shape (N, 3), body axes.
+        azimuth: direction of each blade's span line in the disc plane, rad.
+        length: blade length, m (> 0).
+        chord_root: chord at the root, m (> 0).
+        chord_tip: chord at the tip, m (> 0).
+        sweep: sweep angle, rad, positive back, in [-pi/2, pi/2).
+        coning: coning (dihedral) angle, rad, positive toward the lift side, in [-pi/2, pi/2).
+        pitch: section pitch at the root, rad, nose up positive.
+        twist: pitch change from root to tip, rad.
+        ac_offset: forward shift of the aerodynamic-centre line along the chord, m.
+        offset: shift of each blade's element line, m, shape (N, 3).
+        mass: kg (> 0).
+        inertia: the 3x3 inertia tensor about the centre of mass, body axes, kg m^2
+            (symmetric, positive definite).
+        polar: the section :class:`~jaxboom.Polar`.
+        disc_area: area of the rotor disc, m^2 (the momentum-theory inflow uses it).
+        hand: +1 right-handed (spins about +z), -1 left-handed; static.
+
+    Raises:
+        ValueError: a length, chord, mass or disc area that is not positive, a sweep or coning
+            out of range, a non-finite value, ``hand`` not +-1, or an inertia tensor that is not
+            symmetric positive definite.
+
+    Example:
+        >>> b = jb.Boomerang.from_blades(n_blades=3, length=0.25, chord=0.05, mass=0.09, tip_mass=0.005)
+        >>> b.n_blades, float(b.mass)
+        (3, 0.09)
+        >>> print((np.diag(b.inertia) * 1e3).round(3))   # g m^2: a flat body, I_zz = I_xx + I_yy
+        [1.258 1.258 2.516]
     """
 
     root: Float[Array, "nb 3"]
@@ -139,6 +174,7 @@ class Boomerang(eqx.Module):
 
     @property
     def n_blades(self) -> int:
+        """N, the number of blades."""
         return self.azimuth.shape[0]
 
     @classmethod
@@ -175,10 +211,44 @@ class Boomerang(eqx.Module):
         line), and each tip carries a point mass ``tip_mass`` (kg). With ``centre=True``
         everything is then shifted so that the body origin is the centre of mass.
         ``disc_area`` defaults to pi R^2, R the largest element radius.
+
+        Args:
+            n_blades: N (>= 1).
+            length: blade length, m (one value, or one per blade).
+            chord: root chord, m (per blade or one value).
+            mass: total mass, kg, tip weights included.
+            folding_angle: angle between consecutive blades, deg (default 360 / N).
+            azimuth: blade directions, deg (default ``k * folding_angle``).
+            root: blade roots, m, shape (N, 3) (default the centre).
+            chord_tip: tip chord, m (default ``chord``: untapered).
+            sweep: deg, positive back.
+            coning: deg, positive toward the lift side.
+            pitch: deg, nose up positive.
+            twist: deg, pitch change from root to tip.
+            ac_offset: m, forward shift of the aerodynamic-centre line along the chord.
+            offset: m, shape (N, 3), shift of each element line.
+            tip_mass: point mass at each blade tip, kg (``N tip_mass < mass``).
+            inertia: the 3x3 tensor about the centre of mass, kg m^2; ``None``: from the planform.
+            polar: the section polar (default :func:`~jaxboom.naca0012`).
+            disc_area: m^2 (default pi R^2).
+            hand: +1 right-handed, -1 left-handed.
+            centre: shift the body origin to the centre of mass.
+
+        Returns:
+            Boomerang: angles stored in radians.
+
+        Raises:
+            ValueError: ``n_blades < 1``, a per-blade value of the wrong length, tip weights
+                that weigh as much as the whole, or a field out of range (see the class).
+
+        Example:
+            >>> b = jb.Boomerang.from_blades(n_blades=3, length=0.25, chord=0.05, mass=0.09, tip_mass=0.005)
+            >>> print(np.degrees(b.azimuth))
+            [  0. 120. 240.]
+            >>> round(float(b.radius()), 3)   # m
+            0.25
         """
-        n = int(n_blades)
-        if n < 1:
-            raise ValueError(f"Boomerang: n_blades must be >= 1, got {n_blades!r}")
+        n = check_count("Boomerang", "n_blades", n_blades, lo=1)
         rad = math.pi / 180
         if azimuth is None:
             fold = 360.0 / n if folding_angle is None else folding_angle
@@ -195,9 +265,17 @@ class Boomerang(eqx.Module):
             twist=f(twist, "twist") * rad,
             ac_offset=f(ac_offset, "ac_offset"),
         )
-        b["root"] = jnp.zeros((n, 3)) if root is None else jnp.asarray(root, float).reshape(n, 3)
-        b["offset"] = jnp.zeros((n, 3)) if offset is None else jnp.asarray(offset, float).reshape(n, 3)
+        for name, v in (("root", root), ("offset", offset)):
+            if v is None:
+                b[name] = jnp.zeros((n, 3))
+                continue
+            a = jnp.asarray(real_array("Boomerang", name, v) if is_concrete(v) else v, float)
+            if a.size != 3 * n:
+                raise ValueError(f"Boomerang.{name}: expected {n} points (shape ({n}, 3)), got shape {a.shape}")
+            b[name] = a.reshape(n, 3)
         check_field("Boomerang", "mass", mass, lo=0.0)
+        if disc_area is not None:
+            check_field("Boomerang", "disc_area", disc_area, lo=0.0)
         check_field("Boomerang", "tip_mass", tip_mass, lo=0.0, lo_open=False)
         polar = naca0012() if polar is None else polar
         proto = cls(
@@ -230,6 +308,14 @@ class Boomerang(eqx.Module):
         The blades' mass ``mass - N tip_mass`` is spread over their area: the mass per unit
         span is proportional to the chord, and each element adds the in-plane chordwise extent
         of its strip (c^2 / 12 about its own centre). The plate is thin (no thickness term).
+
+        Args:
+            tip_mass: point mass at each blade tip, kg.
+            n: Gauss points per blade.
+
+        Returns:
+            tuple: the centre of mass (3,), m, and the inertia tensor about it (3, 3), kg m^2,
+            in body axes.
         """
         el = self.elements(n, "gauss")
         # the planform (reference line, without the ac shift) carries the mass
@@ -259,7 +345,19 @@ class Boomerang(eqx.Module):
         return cg, I
 
     def elements(self, n: int, rule: str = "gauss") -> Elements:
-        """The blade elements for ``n`` points per blade (``rule``: "gauss" or "trapezoid", n intervals)."""
+        """The blade elements for ``n`` points per blade (``rule``: "gauss" or "trapezoid", n intervals).
+
+        Args:
+            n: points per blade (intervals for ``"trapezoid"``, which has n + 1 points).
+            rule: ``"gauss"`` (Gauss-Legendre) or ``"trapezoid"``.
+
+        Returns:
+            Elements: positions, section frames, chords and quadrature weights, arrays of
+            shape (N, n) or (N, n, 3).
+
+        Raises:
+            ValueError: an unknown rule.
+        """
         xs, ws = _rule(int(n), rule)
         x = jnp.asarray(xs)[None, :]
         h = self.hand
@@ -297,7 +395,11 @@ class Boomerang(eqx.Module):
         )
 
     def mirror(self) -> Boomerang:
-        """The mirror image (body y -> -y): a left-handed boomerang from a right-handed one."""
+        """The mirror image (body y -> -y): a left-handed boomerang from a right-handed one.
+
+        Returns:
+            Boomerang: with ``hand`` negated and the geometry and inertia reflected.
+        """
         flip = jnp.asarray([1.0, -1.0, 1.0])
         I = self.inertia * flip[:, None] * flip[None, :]
         return Boomerang(
@@ -320,7 +422,11 @@ class Boomerang(eqx.Module):
         )
 
     def radius(self) -> Array:
-        """The largest distance of a blade tip from the spin axis (m)."""
+        """The largest distance of a blade tip from the spin axis (m).
+
+        Returns:
+            Array: a scalar, m.
+        """
         el = self.elements(4, "trapezoid")
         tip = el.pos[:, -1, :]
         return jnp.max(jnp.hypot(tip[:, 0], tip[:, 1]))

@@ -76,7 +76,24 @@ _SECTIONS = {
 
 
 class Case(NamedTuple):
-    """A loaded case: ``model`` (:class:`jaxboom.models.BladeElement`), ``throw``, ``t_max`` (s), ``wind``."""
+    """A loaded case: ``model`` (:class:`jaxboom.models.BladeElement`), ``throw``, ``t_max`` (s), ``wind``.
+
+    Fly it with ``jaxboom.fly(case.model, case.throw, case.t_max, wind=case.wind)``.
+
+    Attributes:
+        name: the case's ``name`` (or the file's stem).
+        model: the :class:`jaxboom.models.BladeElement` of its boomerang, polar, air and aero
+            options.
+        throw: the release, a :class:`jaxboom.Throw`.
+        t_max: the longest flight, s.
+        wind: steady wind (x, y, z), m/s, world axes.
+        path: the case file.
+
+    Example:
+        >>> case = jb.load_case("quad")
+        >>> case.model.boomerang.n_blades, case.t_max, case.wind
+        (4, 9.0, (0.0, 0.0, 0.0))
+    """
 
     name: str
     model: object
@@ -86,7 +103,110 @@ class Case(NamedTuple):
     path: Path
 
 
+# value rules of the keys, checked before anything is built: (kind, lo, hi, lo_open, hi_open)
+# kinds: "num" (a finite number in the range), "int" (an integer in [lo, hi]), "str", "bool",
+# "choice" (lo holds the choices), "vec3" (3 finite numbers), "mat3" (3 x 3 finite numbers)
+_ANY = ("num", None, None, True, True)
+_POS = ("num", 0.0, None, True, True)
+_NONNEG = ("num", 0.0, None, False, True)
+_ANGLE = ("num", -90.0, 90.0, True, True)
+_RULES = {
+    "boomerang": {
+        "mass": _POS,
+        "n_blades": ("int", 1, 1000, False, False),
+        "blade_length": _POS,
+        "tip_radius": _ANY,
+        "chord": _POS,
+        "chord_tip": _POS,
+        "folding_angle": _ANY,
+        "sweep": _ANGLE,
+        "coning": _ANGLE,
+        "pitch": _ANY,
+        "twist": _ANY,
+        "ac_offset": _ANY,
+        "disc_area": _POS,
+        "inertia": ("mat3",),
+        "tip_mass": _NONNEG,
+        "hand": ("choice", (1, -1)),
+        "root_offset": _ANY,
+        "chordwise_offset": _ANY,
+    },
+    "polar": {"cl": ("str",), "cd": ("str",), "cm": ("str",), "cl_scale": _ANY, "cd_scale": _ANY, "cm_scale": _ANY},
+    "aero": {
+        "induced_velocity": ("choice", ("momentum", "source", "none")),
+        "kx": _ANY,
+        "tip_loss": ("choice", ("none", "all", "in_plane")),
+        "pitching_moment": ("bool",),
+        "n_elements": ("int", 2, 10_000, False, False),
+        "quadrature": ("choice", ("gauss", "trapezoid")),
+    },
+    "air": {"rho": _NONNEG, "g": _NONNEG, "wind": ("vec3",)},
+    "throw": {
+        "speed": _POS,
+        "spin": _NONNEG,
+        "layover": _ANGLE,
+        "elevation": _ANGLE,
+        "direction": _ANY,
+        "disc_angle": _ANGLE,
+        "height": _NONNEG,
+        "t_max": _POS,
+        "blade_angle": _ANY,
+    },
+}
+
+
+def _is_num(v) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool)
+
+
+def _check_values(path: Path, doc: dict) -> None:
+    """``ValueError`` naming the file, the section and the key of the first value that breaks its rule."""
+    import math
+
+    from ._checks import format_range
+
+    if "name" in doc and not isinstance(doc["name"], str):
+        raise ValueError(f"{path}: name must be a string, got {doc['name']!r}")
+    for sec, rules in _RULES.items():
+        for key, v in doc.get(sec, {}).items():
+            rule = rules.get(key)
+            if rule is None:
+                continue
+            where, kind = f"{path}: [{sec}] {key}", rule[0]
+            if kind == "num":
+                _, lo, hi, lo_open, hi_open = rule
+                rng = format_range(lo, hi, lo_open, hi_open)
+                if not _is_num(v) or not math.isfinite(v):
+                    raise ValueError(f"{where} must be a finite number in {rng}, got {v!r}")
+                below = lo is not None and (v <= lo if lo_open else v < lo)
+                above = hi is not None and (v >= hi if hi_open else v > hi)
+                if below or above:
+                    raise ValueError(f"{where} must lie in {rng}, got {v!r}")
+            elif kind == "int":
+                _, lo, hi, *_ = rule
+                if not (isinstance(v, int) and not isinstance(v, bool) and lo <= v <= hi):
+                    raise ValueError(f"{where} must be an integer in [{lo}, {hi}], got {v!r}")
+            elif kind == "str" and not isinstance(v, str):
+                raise ValueError(f"{where} must be a string (a file name), got {v!r}")
+            elif kind == "bool" and not isinstance(v, bool):
+                raise ValueError(f"{where} must be true or false, got {v!r}")
+            elif kind == "choice" and (isinstance(v, bool) or v not in rule[1]):
+                raise ValueError(f"{where} must be one of {list(rule[1])}, got {v!r}")
+            elif kind in ("vec3", "mat3"):
+                rows = v if kind == "mat3" and isinstance(v, list) else [v]
+                ok = (kind == "vec3" or len(rows) == 3) and all(
+                    isinstance(r, list) and len(r) == 3 and all(_is_num(x) and math.isfinite(x) for x in r)
+                    for r in rows
+                )
+                if not ok:
+                    what = "3 finite numbers" if kind == "vec3" else "a 3 x 3 table of finite numbers"
+                    raise ValueError(f"{where} must be {what}, got {v!r}")
+
+
 def _resolve(path_or_name) -> Path:
+    from ._checks import check_path
+
+    check_path("load_case", "path_or_name", path_or_name)
     p = Path(path_or_name)
     if p.suffix != ".toml" and str(path_or_name) in CASES:
         return CASES[str(path_or_name)]
@@ -100,20 +220,43 @@ def load_case(path_or_name, **aero_changes) -> Case:
 
     ``aero_changes`` override the model's options (``inflow="momentum"``, ``n_elements=12``, ...).
     Unknown sections or keys raise ``ValueError`` naming them.
-    """
-    from .models.bem import BladeElement
 
+    Packaged cases (``jaxboom/data/cases``): ``smartboomerang_4w``, ``azuma_2w`` and the body
+    presets ``vee`` and ``quad`` (also :func:`jaxboom.preset`). The format is in the module
+    docstring; lengths in metres, angles in degrees.
+
+    Args:
+        path_or_name: a ``.toml`` path, or the name of a packaged case.
+        **aero_changes: keyword options of :class:`jaxboom.models.BladeElement` that override
+            the file's (``inflow``, ``tip_loss``, ``kx``, ``n_elements``, ``quadrature``, ...).
+
+    Returns:
+        Case: the model, the throw, ``t_max`` and the wind.
+
+    Raises:
+        FileNotFoundError: no such file and no packaged case of that name.
+        ValueError: invalid TOML, an unknown or missing section or key, or an invalid value
+            (the message names the file and the key).
+        TypeError: an ``aero_changes`` keyword that the model does not take.
+
+    Example:
+        >>> case = jb.load_case("smartboomerang_4w", n_elements=8)
+        >>> case.model.n_elements, case.model.inflow, case.t_max
+        (8, 'source', 6.0)
+    """
     path = _resolve(path_or_name)
     with open(path, "rb") as fh:
         try:
             doc = tomllib.load(fh)
-        except tomllib.TOMLDecodeError as exc:
+        except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
             raise ValueError(f"{path}: not valid TOML ({exc})") from None
     for sec, body in doc.items():
         if sec == "name":
             continue
         if sec not in _SECTIONS:
             raise ValueError(f"{path}: unknown section [{sec}]; sections are {sorted(_SECTIONS)}")
+        if not isinstance(body, dict):
+            raise ValueError(f"{path}: [{sec}] must be a table (a section of keys), got {body!r}")
         bad = set(body) - _SECTIONS[sec]
         if bad:
             raise ValueError(f"{path}: unknown key(s) {sorted(bad)} in [{sec}]; allowed: {sorted(_SECTIONS[sec])}")
@@ -124,6 +267,17 @@ def load_case(path_or_name, **aero_changes) -> Case:
     for key in ("mass", "n_blades", "blade_length", "chord"):
         if key not in bm:
             raise ValueError(f"{path}: [boomerang] needs {key!r}")
+    _check_values(path, doc)
+    try:
+        return _build(path, doc, bm, pol, aero, air, th, aero_changes)
+    except ValueError as exc:  # a value that only its neighbours make wrong (tip weights, inertia, disc angle)
+        raise ValueError(f"{path}: {exc}") from None
+
+
+def _build(path, doc, bm, pol, aero, air, th, aero_changes) -> Case:
+    from ._body import check_throw_geometry
+    from .models.bem import BladeElement
+
     n = int(bm["n_blades"])
     fold = float(bm.get("folding_angle", 360.0 / n))
     ac = float(bm.get("ac_offset", 0.0))
@@ -197,6 +351,7 @@ def load_case(path_or_name, **aero_changes) -> Case:
         height=float(th.get("height", 1.5)),
         blade_angle=float(th.get("blade_angle", 0.0)),
     ).validate()
+    check_throw_geometry(throw)
     wind = tuple(float(w) for w in air.get("wind", (0.0, 0.0, 0.0)))
     if len(wind) != 3:
         raise ValueError(f"{path}: [air] wind must have 3 components, got {wind}")

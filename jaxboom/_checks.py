@@ -5,7 +5,16 @@ from __future__ import annotations
 import jax
 import numpy as np
 
-__all__ = ["is_concrete", "check_field", "format_range"]
+__all__ = [
+    "is_concrete",
+    "check_field",
+    "format_range",
+    "check_scalar",
+    "check_count",
+    "check_path",
+    "check_choice",
+    "real_array",
+]
 
 
 def is_concrete(x) -> bool:
@@ -28,7 +37,10 @@ def check_field(owner: str, name: str, value, *, lo=None, hi=None, lo_open=True,
     """
     if not is_concrete(value):
         return
-    arr = np.asarray(value)
+    try:
+        arr = np.asarray(value)
+    except (ValueError, TypeError):  # ragged nested sequences
+        raise ValueError(f"{owner}.{name} must be a real number or an array of them, got {value!r}") from None
     if not np.issubdtype(arr.dtype, np.number) or np.iscomplexobj(arr):
         raise ValueError(f"{owner}.{name} must be a real number, got {value!r}")
     rng = format_range(lo, hi, lo_open, hi_open)
@@ -45,3 +57,50 @@ def check_field(owner: str, name: str, value, *, lo=None, hi=None, lo_open=True,
             f"{owner}.{name} must lie in {rng}, got {first!r}"
             + (f" ({int(bad.sum())} of {arr.size} entries out of range)" if arr.ndim else "")
         )
+
+
+def check_scalar(owner: str, name: str, value, **bounds):
+    """:func:`check_field` for an argument that must be one number (not an array)."""
+    if not is_concrete(value):
+        return
+    check_field(owner, name, value, **bounds)
+    if np.ndim(value) != 0:
+        raise ValueError(f"{owner}.{name} must be a single number, got shape {np.shape(value)}")
+
+
+def check_count(owner: str, name: str, value, lo: int = 1, hi: int | None = None) -> int:
+    """``value`` as an ``int`` in [lo, hi] (``None``: no upper bound); bools and floats are refused."""
+    ok = not isinstance(value, bool) and isinstance(value, (int, np.integer))
+    if not ok or value < lo or (hi is not None and value > hi):
+        rng = f"[{lo}, {hi}]" if hi is not None else f">= {lo}"
+        raise ValueError(f"{owner}: {name} must be an integer {rng}, got {value!r}")
+    return int(value)
+
+
+def check_path(owner: str, name: str, value):
+    """A ``TypeError`` naming ``name`` unless ``value`` is a str or os.PathLike."""
+    import os
+
+    if not isinstance(value, (str, os.PathLike)):
+        raise TypeError(f"{owner}: {name} must be a path (str or os.PathLike), got {type(value).__name__}")
+
+
+def check_choice(owner: str, name: str, value, choices) -> None:
+    """``ValueError`` naming ``name`` and the choices unless ``value`` is one of them (unhashables too)."""
+    if not isinstance(value, str) or value not in choices:
+        raise ValueError(f"{owner}: {name} must be one of {sorted(choices)}, got {value!r}")
+
+
+def real_array(owner: str, name: str, value) -> np.ndarray:
+    """``value`` as a numpy array of real numbers, or a ``TypeError``/``ValueError`` naming ``name``.
+
+    Strings, objects, booleans and complex numbers are refused (``TypeError``), ragged nested
+    sequences too (``ValueError``).
+    """
+    try:
+        a = np.asarray(value)
+    except (ValueError, TypeError):
+        raise ValueError(f"{owner}: {name} must be an array of real numbers, got a ragged sequence") from None
+    if not np.issubdtype(a.dtype, np.number) or np.iscomplexobj(a):
+        raise TypeError(f"{owner}: {name} must be an array of real numbers, got dtype {a.dtype}")
+    return a

@@ -9,12 +9,14 @@ weighted residual 1/2 mean(r^2), r = (X(t; theta) - y) / sigma (sigma = 1 when n
   z = (theta - theta0) / max(|theta0|, 1e-3). This keeps the constraints and gives the optimiser
   numbers of order one.
 - **Derivatives.** Forward mode throughout: the Jacobian dr/dz comes from ``jax.jacfwd``
-  through diffrax (``ForwardMode``). For a handful of parameters that is cheaper than
+  through the fused engine (:func:`jaxboom.simulate_fast`; ``engine="diffrax"``: through
+  diffrax with ``ForwardMode``). For a handful of parameters that is cheaper than
   reverse mode through the checkpointed adjoint (``BENCHMARKS.md``). The objective carries a
   ``custom_vjp`` whose backward pass is J^T r, so optax's ``jax.grad`` calls use it too.
-- **Optimisers.** ``"lbfgs"`` (``optax.lbfgs`` with zoom line search, the default),
-  ``"adam"`` (``optax.adam``) and ``"lm"`` (Levenberg-Marquardt on the forward Jacobian, the
-  reference for ill-conditioned problems). Each loop is one ``jax.lax.while_loop``.
+- **Optimisers.** ``"lm"`` (Levenberg-Marquardt on the forward Jacobian, the default: the
+  fewest flights per fit), ``"lbfgs"`` (``optax.lbfgs`` with zoom line search), ``"adam"``
+  (``optax.adam``) and ``"optx-lm"`` (optimistix's Levenberg-Marquardt, for comparison).
+  Each loop is one ``jax.lax.while_loop``.
 - **Uncertainty.** Gauss-Newton at the optimum: Cov = s^2 (J^T J)^-1, with J = dr/dtheta in
   the physical fields and s^2 = 1 when ``sigma`` is given, else RSS / (N - p) of the
   unweighted residuals.
@@ -25,6 +27,7 @@ from __future__ import annotations
 import csv
 import dataclasses
 import pathlib
+import warnings
 from collections.abc import Sequence
 
 import diffrax
@@ -34,7 +37,9 @@ import jax.numpy as jnp
 import numpy as np
 import optax
 
+from ._checks import check_count, check_path, check_scalar, real_array
 from ._fused import simulate_fast
+from ._options import Integrator, float_dtype, resolve_integrator
 from ._params import Params
 from ._simulate import Status, simulate
 from ._state import State
@@ -42,7 +47,7 @@ from ._state import State
 __all__ = ["FitResult", "fit", "fit_batch", "synthetic_observations", "load_observations"]
 
 _POSITIVE = ("chi", "J", "k", "mu", "cx0", "cx1", "cy1")
-_OPTIMIZERS = ("lbfgs", "adam", "lm")
+_OPTIMIZERS = ("lbfgs", "adam", "lm", "optx-lm")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -56,6 +61,31 @@ class FitResult:
     - ``sigma_noise``: the noise level used (given, or estimated from the residuals);
     - ``n_steps``, ``converged``, ``condition``: iterations, tolerance met, condition number of
       the correlation matrix; ``message``: plain language, with a warning when ill-conditioned.
+
+    Attributes:
+        params: the fitted :class:`Params`.
+        fields: the fitted fields' names.
+        stderr: field -> Gauss-Newton standard error (numpy).
+        covariance: (p, p) covariance of the fitted fields.
+        correlation: (p, p) correlation matrix.
+        loss: the final objective 1/2 mean(r^2).
+        loss_history: the objective per iteration.
+        n_steps: iterations taken.
+        converged: whether the stopping rule was met.
+        sigma_noise: the noise level used (units of l).
+        condition: condition number of the correlation matrix.
+        message: plain language (a list in :func:`fit_batch`).
+
+    Example:
+        >>> P, S = jb.Params.paper(), jb.State.paper()
+        >>> ts = np.linspace(0.0, 10.0, 5)   # a short flight, for the example
+        >>> obs = jb.synthetic_observations(P, S, ts, noise=0.01, seed=1)
+        >>> res = jb.fit(P.replace(cy1=4.5), S, ts, obs, fields=("cy1",))
+        >>> print(res.table())
+           field       estimate       stderr
+             cy1        4.96053       0.0849
+        >>> res.correlation.shape
+        (1, 1)
     """
 
     params: Params
@@ -72,7 +102,11 @@ class FitResult:
     message: str | list
 
     def table(self) -> str:
-        """Estimates with standard errors as a small text table (single fits)."""
+        """Estimates with standard errors as a small text table (single fits).
+
+        Returns:
+            str: one row per fitted field: name, estimate, standard error.
+        """
         lines = [f"{'field':>8} {'estimate':>14} {'stderr':>12}"]
         for f in self.fields:
             lines.append(f"{f:>8} {float(getattr(self.params, f)):14.6g} {float(self.stderr[f]):12.3g}")
@@ -160,6 +194,7 @@ class _Problem(eqx.Module):
                 atol=self.atol,
                 max_steps=self.max_steps,
                 lanes=8,
+                devices=1,  # inside the fit's jit/vmap: one loop, no sharding
             ).position
 
         def one(s, t):
@@ -250,8 +285,12 @@ def _run_adam(problem, z0, data, max_iter, gtol, ftol, learning_rate=0.05):
         z, state, k, hist, done = c
         value, grad = jax.value_and_grad(f)(z, data)
         updates, state = opt.update(grad, state, z)
+        prev = jnp.where(k > 0, hist[jnp.maximum(k - 1, 0)], jnp.inf)
         hist = hist.at[k].set(value)
-        return optax.apply_updates(z, updates), state, k + 1, hist, jnp.max(jnp.abs(grad)) < gtol
+        small_grad = jnp.max(jnp.abs(grad)) < gtol
+        # the same stopping rule as L-BFGS: the objective changed by less than ftol relative
+        small_change = jnp.abs(prev - value) <= ftol * jnp.abs(value)
+        return optax.apply_updates(z, updates), state, k + 1, hist, small_grad | small_change
 
     hist = jnp.full((max_iter,), jnp.nan, dtype=z0.dtype)
     z, _, k, hist, done = jax.lax.while_loop(cond, body, (z0, opt.init(z0), 0, hist, jnp.array(False)))
@@ -345,6 +384,7 @@ def _res_jac_lanes(problem, Z, data):
             rtol=problem.rtol,
             atol=problem.atol,
             max_steps=problem.max_steps,
+            devices=1,  # inside the fit's jit: one loop, no sharding
         ).position
         return pos.reshape((B, F) + pos.shape[1:])
 
@@ -429,7 +469,29 @@ def _run_lm_lanes(problem, z0, data, max_iter, gtol, ftol):
     return c["z"], c["kb"], c["hist"], c["done"] & c["ok"], c["r"], c["jac"]
 
 
-_RUNNERS = {"lbfgs": _run_lbfgs, "adam": _run_adam, "lm": _run_lm}
+def _run_optx_lm(problem, z0, data, max_iter, gtol, ftol):
+    """optimistix's Levenberg-Marquardt on the same residuals (``optimizer="optx-lm"``).
+
+    Kept beside :func:`_run_lm` for the measurement ``BENCHMARKS.md`` reports (flights per fit,
+    wall time, estimates): optimistix's Cauchy termination uses ``rtol = atol = ftol``-derived
+    step and value tolerances; the loss history has the final value only.
+    """
+    import optimistix as optx
+
+    tol = max(float(ftol) ** 0.5, 1e-10)  # ftol bounds a relative decrease of r^2: sqrt for r and z
+    solver = optx.LevenbergMarquardt(rtol=tol, atol=tol)
+    sol = optx.least_squares(
+        lambda z, d: problem.residuals(z, d), solver, z0, args=data, max_steps=max_iter, throw=False
+    )
+    z = sol.value
+    k = sol.stats["num_steps"]
+    r, jac = problem.res_jac(z, data)
+    hist = jnp.full((max_iter,), jnp.nan, dtype=z0.dtype).at[jnp.maximum(k - 1, 0)].set(0.5 * jnp.mean(r * r))
+    converged = (sol.result == optx.RESULTS.successful) & _finite(z)
+    return z, k, hist, converged, r, jac
+
+
+_RUNNERS = {"lbfgs": _run_lbfgs, "adam": _run_adam, "lm": _run_lm, "optx-lm": _run_optx_lm}
 
 
 def _core(problem, optimizer, max_iter, gtol, ftol, sigma_given, z0, data):
@@ -498,6 +560,8 @@ def _prepare(params0, state0, ts, positions, fit_fields, sigma, model):
         raise TypeError(f"params0 must be a jaxboom.Params, got {type(params0).__name__}")
     if not isinstance(state0, State):
         raise TypeError(f"state0 must be a jaxboom.State, got {type(state0).__name__}")
+    if isinstance(fit_fields, str) or not hasattr(fit_fields, "__iter__"):
+        raise TypeError(f"fit: fields must be a sequence of Params field names, e.g. ('cy1',), got {fit_fields!r}")
     fit_fields = tuple(fit_fields)
     unknown = [f for f in fit_fields if f not in Params.fields()]
     if unknown or not fit_fields or len(set(fit_fields)) != len(fit_fields):
@@ -505,8 +569,10 @@ def _prepare(params0, state0, ts, positions, fit_fields, sigma, model):
     for f in Params.fields():
         if np.ndim(getattr(params0, f)) != 0:
             raise ValueError(f"fit: params0.{f} must be a scalar (the fitted coefficients are shared by all flights)")
-    ts = np.asarray(ts, dtype=float)
-    pos = np.asarray(positions, dtype=float)
+    ts = real_array("fit", "ts", ts).astype(float)
+    pos = real_array("fit", "positions", positions).astype(float)
+    if ts.size == 0:
+        raise ValueError("fit: ts must not be empty")
     multi = ts.ndim == 2
     if ts.ndim not in (1, 2):
         raise ValueError(f"fit: ts must have shape (n,) or (flights, n), got {ts.shape}")
@@ -523,7 +589,7 @@ def _prepare(params0, state0, ts, positions, fit_fields, sigma, model):
     lead = {jnp.shape(getattr(state0, n))[:1] for n in State.fields() if n != "q"} | {jnp.shape(state0.q)[:-1]}
     if multi:
         if lead != {(n_flights,)}:
-            raise ValueError(f"fit: for {n_flights} flights every State field needs a leading axis of {n_flights}")
+            raise ValueError(f"fit: for {n_flights} flights every state0 field needs a leading axis of {n_flights}")
         s0 = state0
     else:
         if lead != {()}:
@@ -533,11 +599,11 @@ def _prepare(params0, state0, ts, positions, fit_fields, sigma, model):
     if sigma is None:
         weight = np.ones_like(pos)
     else:
-        sig = (
-            np.broadcast_to(np.asarray(sigma, dtype=float), pos.shape)
-            if np.ndim(sigma)
-            else np.full(pos.shape, float(sigma))
-        )
+        sig = real_array("fit", "sigma", sigma).astype(float)
+        try:
+            sig = np.broadcast_to(sig, pos.shape)
+        except ValueError:
+            raise ValueError(f"fit: sigma of shape {sig.shape} does not broadcast to positions {pos.shape}") from None
         if not np.all(np.isfinite(sig)) or np.any(sig <= 0):
             raise ValueError("fit: sigma must be positive and finite")
         weight = 1.0 / sig
@@ -551,7 +617,16 @@ def _check_start(params0, s0, ts, t1, model, rtol, atol, max_steps, engine="fuse
     """Fly the starting point once: every observation must lie within its flight."""
     if engine == "fused":
         tr = simulate_fast(
-            params0, s0, t1, model=model, method=method, rtol=rtol, atol=atol, max_steps=max_steps, lanes=8
+            params0,
+            s0,
+            t1,
+            model=model,
+            method=method,
+            rtol=rtol,
+            atol=atol,
+            max_steps=max_steps,
+            lanes=8,
+            devices=1,
         )
         statuses, t_ends = np.atleast_1d(np.asarray(tr.status)), np.atleast_1d(np.asarray(tr.t_end))
     else:
@@ -605,20 +680,27 @@ def fit(
     ts,
     positions,
     *,
-    fit: Sequence[str] = ("cx0", "cx1", "cy1"),
+    fields: Sequence[str] = ("cx0", "cx1", "cy1"),
     model="averaged",
     sigma=None,
     optimizer: str = "lm",
     max_iter: int = 100,
     gtol: float = 1e-10,
     ftol: float = 1e-12,
-    rtol: float = 3e-5,
-    atol: float = 3e-8,
-    max_steps: int = 200_000,
+    rtol: float | None = None,
+    atol: float | None = None,
+    max_steps: int | None = None,
     engine: str = "fused",
-    method: str = "kencarp4",
+    method: str | None = None,
+    integrator: Integrator | None = None,
+    fit: Sequence[str] | None = None,
 ) -> FitResult:
     """Fit Params fields to observed centre-of-mass positions (see the module docstring).
+
+    Minimises 1/2 mean(r^2), r = (X(t; theta) - y) / sigma over the fitted fields theta, X the
+    flown centre of mass (units of l) at the observation times. Positive fields are fitted in
+    log, ``eps`` in logit, so the constraints hold. The standard errors are Gauss-Newton's at
+    the optimum, Cov = s^2 (J^T J)^-1 (s^2 = 1 with ``sigma`` given, else RSS / (N - p)).
 
     Args:
         params0: starting point (and the values of the fields that are not fitted).
@@ -626,25 +708,35 @@ def fit(
             share the fitted fields (``ts`` and ``positions`` then have a leading axis F too).
         ts: observation times (n,) or (F, n), dimensionless tau >= 0, within the flight.
         positions: observed (X1, Y1, Z1), shape ts.shape + (3,).
-        fit: names of the fitted fields.
+        fields: names of the fitted :class:`Params` fields (``fit=`` is the deprecated old
+            name of this argument: it still works, with a ``DeprecationWarning``).
         model: any :func:`jaxboom.simulate` model.
         sigma: position noise (scalar or broadcastable to ``positions``); estimated from the
             residuals when None.
         optimizer: ``"lm"`` (Levenberg-Marquardt on the forward Jacobian, the default: the fewest
-            flights per fit), ``"lbfgs"`` (optax L-BFGS + zoom line search) or ``"adam"`` (optax).
-        max_iter, gtol, ftol: iteration limit; stop when max |grad| < gtol or the relative
-            decrease of the objective is below ftol.
-        rtol, atol, max_steps: simulation tolerances. The defaults (3e-5, 3e-8, with KenCarp4) keep
-            final positions within 1e-7 relative of a Dopri8 reference on the paper's flights
-            (``BENCHMARKS.md``): 5e-5 l on a 500 l flight, far below any tracking noise, and the
-            fit of ``benchmarks/fitting.py`` gives the same estimates to 0.01 standard errors as
-            at 1e-6 in 42% of the time. Tighten them for noise-free data.
+            flights per fit), ``"lbfgs"`` (optax L-BFGS + zoom line search), ``"adam"`` (optax)
+            or ``"optx-lm"`` (optimistix's Levenberg-Marquardt on the same residuals).
+        max_iter: iteration limit.
+        gtol: stop when max |grad| < gtol.
+        ftol: stop when the relative decrease of the objective is below ftol.
+        rtol: the flights' relative tolerance; the flights' integration defaults as
+            everywhere (1e-6, 1e-9, 200,000 steps, KenCarp4 in float64;
+            :class:`jaxboom.Integrator`). For tracked data the looser ``rtol=3e-5, atol=3e-8``
+            keep final positions within 1e-7 relative of a Dopri8 reference on the paper's
+            flights (5e-5 l on a 500 l flight, far below any tracking noise) and gave the same
+            estimates to 0.01 standard errors in 42% of the time (``benchmarks/fitting.py``).
+        atol: the flights' absolute tolerance (default 1e-9 in float64).
+        max_steps: the flights' step limit (default 200,000).
+        method: the engine's method (default ``"kencarp4"``; see :func:`jaxboom.simulate_fast`).
+        integrator: ``rtol``, ``atol``, ``max_steps`` and ``method`` as one
+            :class:`jaxboom.Integrator` (not both).
         engine: ``"fused"`` (:func:`jaxboom.simulate_fast`, the default) or ``"diffrax"``
             (:func:`jaxboom.simulate` with ``diffrax.ForwardMode``, the reference).
-        method: the fused engine's method, ``"kencarp4"`` (default) or ``"dopri5"``.
+        fit: deprecated name of ``fields`` (a ``DeprecationWarning``).
 
     Returns:
-        a :class:`FitResult`.
+        a :class:`FitResult`: the fitted :class:`Params`, standard errors, covariance and
+        correlation of the fitted fields, the loss and a plain-language message.
 
     Raises:
         ValueError: unknown fields, engine, method or optimizer, mismatched shapes,
@@ -654,12 +746,47 @@ def fit(
     Example:
         >>> import numpy as np, jaxboom as jb
         >>> P, S = jb.Params.paper(), jb.State.paper()
-        >>> ts = np.linspace(0, 1000, 50)
-        >>> obs = jb.synthetic_observations(P, S, ts, noise=0.1)
-        >>> res = jb.fit(P.replace(cy1=4.5), S, ts, obs, fit=("cy1",))   # doctest: +SKIP
+        >>> ts = np.linspace(0.0, 10.0, 5)   # a short flight, for the example
+        >>> obs = jb.synthetic_observations(P, S, ts, noise=0.01, seed=1)
+        >>> res = jb.fit(P.replace(cy1=4.5), S, ts, obs, fields=("cy1",))
+        >>> bool(res.converged), round(float(res.params.cy1), 2), round(float(res.stderr["cy1"]), 2)
+        (True, 4.96, 0.08)
     """
-    opts = _FitOptions(fit, model, sigma, optimizer, max_iter, gtol, ftol, rtol, atol, max_steps, engine, method)
+    opts = _options("fit", locals())
     return _setup_and_run("fit", params0, state0, ts, positions, None, opts)
+
+
+def _options(who: str, args: dict) -> _FitOptions:
+    """The :class:`_FitOptions` of a :func:`fit`/:func:`fit_batch` call (its ``locals()``)."""
+    fields = args["fields"]
+    if args["fit"] is not None:
+        warnings.warn(
+            f"{who}(fit=...) is deprecated: the argument is now called fields= (fit= shadowed the function)",
+            DeprecationWarning,
+            stacklevel=3,
+        )
+        fields = args["fit"]
+    engine = args["engine"]
+    integ = resolve_integrator(
+        who,
+        args["integrator"],
+        loose={k: args[k] for k in ("method", "rtol", "atol", "max_steps")},
+        default_method="kencarp4",
+    )
+    return _FitOptions(
+        fields,
+        args["model"],
+        args["sigma"],
+        args["optimizer"],
+        args["max_iter"],
+        args["gtol"],
+        args["ftol"],
+        integ.rtol,
+        integ.atol,
+        integ.max_steps,
+        engine,
+        integ.method,
+    )
 
 
 @dataclasses.dataclass(frozen=True)
@@ -694,6 +821,9 @@ def _setup_and_run(name, params0, state0, ts, positions, batch, o: _FitOptions):
         raise ValueError(f"{name}: engine must be one of {ENGINES}, got {o.engine!r}")
     if o.method not in METHODS:
         raise ValueError(f"{name}: method must be one of {METHODS}, got {o.method!r}")
+    check_count(name, "max_iter", o.max_iter)
+    check_scalar(name, "gtol", o.gtol, lo=0.0, lo_open=False)
+    check_scalar(name, "ftol", o.ftol, lo=0.0, lo_open=False)
     fields, s0, ts_a, pos, weight, t1, _ = _prepare(params0, state0, ts, positions, o.fields, o.sigma, o.model)
     if batch is not None and not np.all(np.isfinite(batch)):
         raise ValueError(f"{name}: observed positions must be finite")
@@ -751,51 +881,117 @@ def fit_batch(
     ts,
     positions,
     *,
-    fit: Sequence[str] = ("cx0", "cx1", "cy1"),
+    fields: Sequence[str] = ("cx0", "cx1", "cy1"),
     model="averaged",
     sigma=None,
     optimizer: str = "lm",
     max_iter: int = 50,
     gtol: float = 1e-10,
     ftol: float = 1e-12,
-    rtol: float = 3e-5,
-    atol: float = 3e-8,
-    max_steps: int = 200_000,
+    rtol: float | None = None,
+    atol: float | None = None,
+    max_steps: int | None = None,
     engine: str = "fused",
-    method: str = "kencarp4",
+    method: str | None = None,
+    integrator: Integrator | None = None,
+    fit: Sequence[str] | None = None,
 ) -> FitResult:
     """Independent fits of B datasets in one compiled, vmapped call (bootstrap studies).
 
     ``positions`` has shape (B,) + ts.shape + (3,); ``ts`` and ``state0`` are shared by the
     datasets (as in :func:`fit`). The result's arrays have a leading axis B; ``message`` is a
     list. Default optimiser: Levenberg-Marquardt (fewest simulations per fit).
+
+    Args:
+        params0: the starting point, shared by the datasets.
+        state0: the launch, shared.
+        ts: observation times, shared, as in :func:`fit`.
+        positions: the datasets, shape (B,) + ts.shape + (3,).
+        fields: the fitted fields, as in :func:`fit`.
+        model: as in :func:`fit`.
+        sigma: as in :func:`fit` (shared).
+        optimizer: as in :func:`fit`.
+        max_iter: iteration limit per fit (default 50).
+        gtol: as in :func:`fit`.
+        ftol: as in :func:`fit`.
+        rtol: as in :func:`fit`.
+        atol: as in :func:`fit`.
+        max_steps: as in :func:`fit`.
+        engine: as in :func:`fit`.
+        method: as in :func:`fit`.
+        integrator: as in :func:`fit`.
+        fit: deprecated name of ``fields``.
+
+    Returns:
+        FitResult: with a leading axis B on ``params`` fields, ``stderr`` values, ``loss``,
+        ``n_steps``, ``converged``, ...; ``message`` a list of B strings.
+
+    Raises:
+        ValueError: ``positions`` without a leading dataset axis, or anything :func:`fit`
+            rejects.
+
+    Example:
+        >>> P, S = jb.Params.paper(), jb.State.paper()
+        >>> ts = np.linspace(0.0, 10.0, 5)
+        >>> obs = np.stack([jb.synthetic_observations(P, S, ts, noise=0.01, seed=k) for k in (1, 2)])
+        >>> res = jb.fit_batch(P.replace(cy1=4.5), S, ts, obs, fields=("cy1",))
+        >>> print(np.round(res.params.cy1, 2))   # one estimate per dataset
+        [4.96 4.99]
+        >>> np.asarray(res.converged).tolist()
+        [True, True]
     """
-    pos_b = np.asarray(positions, dtype=float)
+    pos_b = real_array("fit_batch", "positions", positions).astype(float)
     if pos_b.ndim < 3:
         raise ValueError(f"fit_batch: positions must have a leading dataset axis, got shape {pos_b.shape}")
-    opts = _FitOptions(fit, model, sigma, optimizer, max_iter, gtol, ftol, rtol, atol, max_steps, engine, method)
+    opts = _options("fit_batch", locals())
     return _setup_and_run("fit_batch", params0, state0, ts, pos_b[0], pos_b, opts)
 
 
 def synthetic_observations(params: Params, state0: State, ts, *, noise: float = 0.0, seed: int = 0, model="averaged"):
     """Observed positions (n, 3) of a flight, with Gaussian noise of std ``noise`` per coordinate.
 
-    Generated with Dopri8 at rtol 1e-12, atol 1e-13, much tighter than :func:`fit` uses, so
-    a fit is not flattered by sharing the solver's error ("inverse crime").
+    Generated with Dopri8 at rtol 1e-12, atol 1e-13 (float64; 2.4e-6 and 2.4e-7, twenty machine
+    epsilons, in float32), much tighter than :func:`fit` uses, so
+    a fit is not flattered by sharing the solver's error ("inverse crime"):
+    y_i = X(t_i) + noise * N(0, 1), per coordinate.
+
+    Args:
+        params: the true :class:`~jaxboom.Params` (one set, not batched).
+        state0: the launch :class:`~jaxboom.State`.
+        ts: observation times, a non-empty 1-D array (tau); the flight runs to ``max(ts)``.
+        noise: standard deviation of the noise, in units of l (>= 0).
+        seed: seed of the numpy random generator (the same seed gives the same noise).
+        model: the model name or object, as in :func:`~jaxboom.simulate`.
+
+    Returns:
+        numpy.ndarray: positions (X1, Y1, Z1) at ``ts``, shape ``(n, 3)``, units of l.
+
+    Raises:
+        ValueError: ``ts`` empty or not 1-D, ``noise`` negative or not finite, or a flight
+            that ends (e.g. at the ground) before ``max(ts)``.
+
+    Example:
+        >>> obs = jb.synthetic_observations(jb.Params.paper(), jb.State.paper(), np.linspace(0.0, 10.0, 5))
+        >>> print(obs[-1].round(3))   # noise=0: the exact flight
+        [20.235  9.958  0.412]
     """
-    ts = np.asarray(ts, dtype=float)
+    ts = real_array("synthetic_observations", "ts", ts).astype(float)
     if ts.ndim != 1 or ts.size == 0:
         raise ValueError(f"synthetic_observations: ts must be a non-empty 1-D array, got shape {ts.shape}")
-    if not (np.isfinite(noise) and noise >= 0):
-        raise ValueError(f"synthetic_observations: noise must be finite and >= 0, got {noise}")
+    if not np.all(np.isfinite(ts)) or np.any(ts < 0) or np.any(np.diff(ts) < 0) or not ts.max() > 0:
+        raise ValueError(f"synthetic_observations: ts must be finite, >= 0, non-decreasing and reach past 0, got {ts}")
+    check_scalar("synthetic_observations", "noise", noise, lo=0.0, lo_open=False)
+    check_count("synthetic_observations", "seed", seed, lo=0)
+    # as tight as the dtype allows: 1e-12 in float64, 20 eps (2.4e-6) in float32
+    ref_rtol = max(1e-12, 20 * float(np.finfo(float_dtype()).eps))
     tr = simulate(
         params,
         state0,
         float(ts.max()),
         ts=ts,
         model=model,
-        rtol=1e-12,
-        atol=1e-13,
+        rtol=ref_rtol,
+        atol=0.1 * ref_rtol,
         solver=diffrax.Dopri8(),
         max_steps=10**6,
     )
@@ -812,17 +1008,58 @@ def load_observations(path) -> tuple[np.ndarray, np.ndarray]:
     """Read observed positions from CSV with columns ``t, X1, Y1, Z1`` (dimensionless).
 
     Returns ``(ts, positions)``. Extra columns are ignored; rows must be sorted by t.
+
+    Args:
+        path: the CSV file; a header row names the columns (t in units of l / V0,
+            positions in units of l).
+
+    Returns:
+        tuple: ``(ts, positions)``, numpy arrays of shapes ``(n,)`` and ``(n, 3)``, ready for
+        :func:`fit`.
+
+    Raises:
+        ValueError: a missing or repeated column, no rows, a cell that is not a number, a
+            non-finite value, rows not sorted by t, or a file that is not text.
+        FileNotFoundError: no such file.
+
+    Example:
+        >>> import pathlib, tempfile
+        >>> path = pathlib.Path(tempfile.mkdtemp()) / "obs.csv"
+        >>> _ = path.write_text("t,X1,Y1,Z1\\n0,20,0,0\\n5,20.07,4.99,0.13\\n")
+        >>> ts, pos = jb.load_observations(path)
+        >>> ts.tolist(), pos.shape
+        ([0.0, 5.0], (2, 3))
     """
+    check_path("load_observations", "path", path)
     path = pathlib.Path(path)
-    with path.open(newline="") as fh:
-        reader = csv.DictReader(fh)
-        need = ("t", "X1", "Y1", "Z1")
-        if reader.fieldnames is None or any(c not in reader.fieldnames for c in need):
-            raise ValueError(f"{path}: needs columns {need}, has {reader.fieldnames}")
-        rows = [[float(r[c]) for c in need] for r in reader]
+    need = ("t", "X1", "Y1", "Z1")
+    rows, lines = [], []
+    try:
+        with path.open(newline="") as fh:
+            reader = csv.DictReader(fh)
+            names = reader.fieldnames
+            if names is None or any(c not in names for c in need):
+                raise ValueError(f"{path}: needs columns {need}, has {names}")
+            twice = sorted({c for c in need if names.count(c) > 1})
+            if twice:
+                raise ValueError(f"{path}: column(s) {twice} appear more than once")
+            for r in reader:
+                try:
+                    rows.append([float(r[c]) for c in need])
+                except (TypeError, ValueError):
+                    got = [r.get(c) for c in need]
+                    where = f"{path}, line {reader.line_num}"
+                    raise ValueError(f"{where}: t, X1, Y1, Z1 must be numbers, got {got}") from None
+                lines.append(reader.line_num)
+    except UnicodeDecodeError as exc:
+        raise ValueError(f"{path}: not a text CSV file ({exc.reason})") from None
     if not rows:
         raise ValueError(f"{path}: no observations")
     data = np.asarray(rows)
     if not np.all(np.isfinite(data)):
-        raise ValueError(f"{path}: non-finite values")
+        i = int(np.argwhere(~np.isfinite(data))[0, 0])
+        raise ValueError(f"{path}, line {lines[i]}: non-finite values {rows[i]}")
+    if np.any(np.diff(data[:, 0]) < 0):
+        i = int(np.argmax(np.diff(data[:, 0]) < 0)) + 1
+        raise ValueError(f"{path}, line {lines[i]}: rows must be sorted by t (t = {data[i, 0]} after {data[i - 1, 0]})")
     return data[:, 0], data[:, 1:]

@@ -16,10 +16,11 @@ import numpy as np
 from jaxtyping import Array, Float, Int
 
 from ._body import BodyState, Throw, check_throw_geometry, initial_state
-from ._checks import check_field, is_concrete
+from ._checks import check_scalar, is_concrete, real_array
 from ._engine import Config, solve_body
 from ._engine._tableaus import TABLEAUS, Explicit
 from ._fused import metrics_of
+from ._options import Integrator, check_devices, resolve_integrator
 from ._simulate import Status
 
 __all__ = ["Flight", "fly", "BODY_METHODS", "summarize", "write_csv"]
@@ -34,6 +35,31 @@ class Flight(eqx.Module):
     - ``final``: the state at ``t_end`` (s); ``status``: :class:`jaxboom.Status` code;
     - ``n_steps``: accepted steps; ``metrics``: :class:`jaxboom.FlightMetrics` in metres and
       seconds (``closest_point`` as (x, y, z)) with ``metrics=True``, else None.
+
+    World axes: x forward, y to the thrower's left, z up; the thrower at the origin.
+
+    Attributes:
+        t: save times, s, shape ``(*batch, n)``.
+        state: the :class:`~jaxboom.BodyState` at ``t`` (``inf`` after the end of the flight).
+        final: the :class:`~jaxboom.BodyState` at ``t_end``.
+        t_end: when the flight ended, s (``t_max``, or the ground contact).
+        status: :class:`~jaxboom.Status` code (``GROUND`` for a landing).
+        n_steps: accepted steps.
+        metrics: ``FlightMetrics`` (m, s) with ``fly(..., metrics=True)``, else ``None``.
+
+    Example:
+        >>> b = jb.Boomerang.from_blades(n_blades=3, length=0.25, chord=0.05, mass=0.09, tip_mass=0.005)
+        >>> model = jb.models.BladeElement(b, inflow="none", n_elements=4)   # cheap, for the example
+        >>> flight = jb.fly(model, jb.Throw(speed=24.0, spin=11.0, layover=20.0), 0.3, ts=np.linspace(0.0, 0.3, 4))
+        >>> print(flight.position.round(2))   # m: x forward, y left, z up
+        [[0.   0.   1.5 ]
+         [2.38 0.16 1.51]
+         [4.66 0.77 1.55]
+         [6.69 1.92 1.64]]
+        >>> print(flight.speed.round(2))   # m/s
+        [24.   23.8  23.52 23.16]
+        >>> flight.messages()   # "t1" is t_max here
+        'reached t1'
     """
 
     t: Float[Array, "*batch n"]
@@ -46,14 +72,17 @@ class Flight(eqx.Module):
 
     @property
     def position(self):
+        """Positions at ``t``, m, world axes, shape ``(*batch, n, 3)``."""
         return self.state.position
 
     @property
     def speed(self):
+        """Speeds at ``t``, m/s, shape ``(*batch, n)``."""
         return jnp.linalg.norm(self.state.velocity, axis=-1)
 
     @property
     def reached(self):
+        """True where the save time was reached before the flight ended."""
         return self.t <= self.t_end[..., None]
 
     def messages(self):
@@ -62,6 +91,21 @@ class Flight(eqx.Module):
         if codes.ndim == 0:
             return Status(int(codes)).message
         return [Status(int(c)).message for c in codes.ravel()]
+
+
+def _check_body_state(who: str, state: BodyState) -> None:
+    """Concrete BodyState leaves: real, finite, trailing axes 3 (4 for q), q non-zero."""
+    for name, k in (("position", 3), ("velocity", 3), ("q", 4), ("omega", 3)):
+        v = getattr(state, name)
+        if not is_concrete(v):
+            continue
+        a = real_array(who, f"BodyState.{name}", v)
+        if a.shape[-1:] != (k,):
+            raise ValueError(f"{who}: BodyState.{name} must have a trailing axis of length {k}, got shape {a.shape}")
+        if not np.all(np.isfinite(a)):
+            raise ValueError(f"{who}: BodyState.{name} must be finite, got {v!r}")
+        if name == "q" and np.any(np.linalg.norm(a, axis=-1) < 1e-6):
+            raise ValueError(f"{who}: BodyState.q must be a non-zero quaternion")
 
 
 def _batch_n(throw_or_state, wind) -> tuple[int, bool]:
@@ -87,57 +131,99 @@ def fly(
     *,
     ts=None,
     wind=None,
-    method: str = "dopri5",
-    rtol: float = 1e-6,
-    atol: float = 1e-6,
+    method: str | None = None,
+    rtol: float | None = None,
+    atol: float | None = None,
     dt0=None,
     lanes: int = 256,
-    devices: int = 1,
-    max_steps: int = 200_000,
+    devices: int | None = None,
+    max_steps: int | None = None,
     stop_at_ground: bool = True,
     save: str = "clip",
     metrics: bool = False,
+    integrator: Integrator | None = None,
 ) -> Flight:
     """Fly a body model (:class:`jaxboom.models.BladeElement`) from a release, to ``t_max`` seconds.
+
+    The full rigid body in SI units (:mod:`jaxboom._body`): d position/dt = velocity,
+    d velocity/dt = R(q) F / m - g e_z, dq/dt = 1/2 q (x) (0, omega) and
+    d omega/dt = I^-1 (M - omega x I omega), with the model's loads F, M in body axes. World
+    axes: x forward, y to the thrower's left, z up, the thrower at the origin.
 
     Args:
         model: the boomerang and its aerodynamics (a body model with ``rates``).
         throw: a :class:`jaxboom.Throw` (fields scalars or (B,) arrays; the model's
             boomerang's ``hand`` sets the spin sense) or a :class:`BodyState`.
-        t_max: end time (s); ``ts``: save times (s), (n,) or (B, n), in [0, t_max].
+        t_max: end time (s).
+        ts: save times (s), (n,) or (B, n), in [0, t_max]; ``None``: the final state only.
         wind: steady wind (m/s, world axes), (3,) or (B, 3).
-        method: an explicit tableau (``"dopri5"``); rtol/atol: tolerances of the RMS norm over
-            the 13 state components (m, m/s, quaternion, rad/s).
-        lanes, devices, max_steps, stop_at_ground, save, metrics: as in
-            :func:`jaxboom.simulate_fast`. The flight stops at z = 0 with ``stop_at_ground``.
+        method: an explicit tableau (default ``"dopri5"``).
+        rtol: relative tolerance of the RMS norm over the 13 state components (m, m/s,
+            quaternion, rad/s); default 1e-6 in float64, 1e-5 in float32
+            (:class:`jaxboom.Integrator`).
+        atol: absolute tolerance; default 1e-6 in float64, 1e-4 in float32.
+        dt0: first step, s (default: estimated per flight).
+        lanes: flights advanced together, as in :func:`jaxboom.simulate_fast`.
+        devices: local JAX devices (default ``None``: all), as in :func:`jaxboom.simulate_fast`.
+        max_steps: step limit per flight (default 200,000).
+        stop_at_ground: stop at z = 0 (``Status.GROUND``; the landing point is found by an
+            event).
+        save: ``"clip"`` or ``"dense"``, as in :func:`jaxboom.simulate_fast`.
+        metrics: accumulate ``FlightMetrics`` (m, s) during the flight.
+        integrator: method, tolerances, first step and step limit as one
+            :class:`jaxboom.Integrator` (instead of the loose keywords; not both).
 
     Returns:
         A :class:`Flight`. Pure JAX: forward-mode derivatives (``jax.jvp``/``jax.jacfwd``)
         reach the saved states, the final state, the landing point and the metrics.
+
+    Raises:
+        TypeError: ``model`` is not a body model, or ``throw`` neither a :class:`Throw` nor a
+            :class:`BodyState`.
+        ValueError: an unknown or implicit method or save mode; a throw out of range or whose
+            disc angle no yaw reaches; inconsistent batch sizes; bad ``ts`` or ``wind``; bad
+            tolerances, lanes or devices; a release height <= 0 with ``stop_at_ground``.
+
+    Example:
+        >>> b = jb.Boomerang.from_blades(n_blades=3, length=0.25, chord=0.05, mass=0.09, tip_mass=0.005)
+        >>> model = jb.models.BladeElement(b, inflow="none", n_elements=4)   # cheap, for the example
+        >>> flight = jb.fly(model, jb.Throw(speed=24.0, spin=11.0, layover=20.0), 0.3, ts=np.linspace(0.0, 0.3, 4))
+        >>> print(flight.final.position.round(2))   # m, after 0.3 s
+        [6.69 1.92 1.64]
+        >>> round(float(flight.final.spin), 2)   # rev/s
+        11.1
     """
     from ._fused import SAVE_MODES, check_ts, check_wind
 
     if not hasattr(model, "rates"):
         raise TypeError(f"fly: model must be a body model (e.g. models.BladeElement), got {type(model).__name__}")
+    opts = resolve_integrator(
+        "fly",
+        integrator,
+        loose=dict(method=method, rtol=rtol, atol=atol, dt0=dt0, max_steps=max_steps),
+        units="si",
+        default_method="dopri5",
+    )
+    method, rtol, atol, dt0, max_steps = opts.method, opts.rtol, opts.atol, opts.dt0, opts.max_steps
     if method not in BODY_METHODS:
         raise ValueError(f"fly: method must be one of {BODY_METHODS} (explicit), got {method!r}")
     if save not in SAVE_MODES:
         raise ValueError(f"fly: save must be one of {SAVE_MODES}, got {save!r}")
-    check_field("fly", "t_max", t_max, lo=0.0)
-    check_field("fly", "rtol", rtol, lo=0.0, hi=1.0)
-    check_field("fly", "atol", atol, lo=0.0)
-    for name, v in (("lanes", lanes), ("max_steps", max_steps), ("devices", devices)):
-        if isinstance(v, bool) or not (isinstance(v, (int, np.integer)) and v >= 1):
-            raise ValueError(f"fly: {name} must be a positive integer, got {v!r}")
+    check_scalar("fly", "t_max", t_max, lo=0.0)
+    if isinstance(lanes, bool) or not (isinstance(lanes, (int, np.integer)) and lanes >= 1):
+        raise ValueError(f"fly: lanes must be a positive integer, got {lanes!r}")
+    devices = check_devices("fly", devices)
     if isinstance(throw, Throw):
         throw.validate()
+        n, batched = _batch_n(throw, wind)  # before the geometry check broadcasts the fields
         check_throw_geometry(throw)
         state0 = initial_state(throw, model.boomerang.hand)
     elif isinstance(throw, BodyState):
+        _check_body_state("fly", throw)
         state0 = throw
+        n, batched = _batch_n(throw, wind)
     else:
         raise TypeError(f"fly: throw must be a jaxboom.Throw or a BodyState, got {type(throw).__name__}")
-    n, batched = _batch_n(throw, wind)
     check_wind("fly", wind, n)
     if ts is not None:
         check_ts("fly", ts, 0.0, t_max, n)
@@ -199,8 +285,34 @@ def summarize(flight: Flight, catch_height: float = 1.5) -> dict:
       (linear between samples): ``catch_m`` (its horizontal distance from the thrower),
       ``t_catch_s``, ``catch_speed_mps``; NaN when the flight never comes down through it;
     - ``release_speed_mps``, ``spin_start_rps``, ``spin_end_rps``.
+
+    The numbers come from the saved samples, so save densely (e.g. ``ts`` every 10 ms) for a
+    catch point to centimetres.
+
+    Args:
+        flight: one (unbatched) :class:`Flight` with saves at ``t``.
+        catch_height: the height of the catch, m.
+
+    Returns:
+        dict: floats in m, s, m/s and rev/s, keyed as above, and ``status`` (the
+        :class:`~jaxboom.Status` name).
+
+    Example:
+        >>> b = jb.Boomerang.from_blades(n_blades=3, length=0.25, chord=0.05, mass=0.09, tip_mass=0.005)
+        >>> model = jb.models.BladeElement(b, inflow="none", n_elements=4)   # cheap, for the example
+        >>> flight = jb.fly(model, jb.Throw(speed=24.0, spin=11.0, layover=20.0), 0.3, ts=np.linspace(0.0, 0.3, 4))
+        >>> s = jb.summarize(flight)   # 0.3 s of flight: still going out, no catch yet
+        >>> s["status"], round(s["far_m"], 2), round(s["top_m"], 2), s["catch_m"]
+        ('COMPLETED', 6.96, 1.64, nan)
     """
+    if not isinstance(flight, Flight):
+        raise TypeError(f"summarize: flight must be a jaxboom.Flight (from jaxboom.fly), got {type(flight).__name__}")
+    check_scalar("summarize", "catch_height", catch_height)
     ok = np.asarray(flight.reached) & np.all(np.isfinite(np.asarray(flight.position)), axis=-1)
+    if ok.ndim != 1 or not ok.any():
+        raise ValueError(
+            f"summarize: flight must be one flight with at least one reached, finite sample (t of shape {ok.shape})"
+        )
     t = np.asarray(flight.t)[ok]
     p = np.asarray(flight.position)[ok]
     v = np.linalg.norm(np.asarray(flight.state.velocity)[ok], axis=-1)

@@ -26,10 +26,11 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ._checks import check_field, is_concrete
+from ._checks import check_scalar, is_concrete, real_array
 from ._engine import METHODS, Config, solve
 from ._engine._layout import state_of
 from ._metrics import FlightMetrics
+from ._options import Integrator, check_devices, resolve_integrator
 from ._params import Params
 from ._simulate import Trajectory, check_span
 from ._state import State
@@ -72,9 +73,7 @@ def check_ts(who: str, ts, t0, t1, n: int, allow_per_flight: bool = True):
     """Non-empty, finite, non-decreasing save times in [t0, t1]: (n_save,) or (n, n_save)."""
     if not is_concrete(ts):
         return
-    a = np.asarray(ts)
-    if not np.issubdtype(a.dtype, np.number):
-        raise TypeError(f"{who}: ts must be an array of numbers, got dtype {a.dtype}")
+    a = real_array(who, "ts", ts)
     ok_shape = a.ndim == 1 or (allow_per_flight and a.ndim == 2 and a.shape[0] == n)
     if not ok_shape or a.size == 0:
         want = "(n_save,)" + (f" or ({n}, n_save)" if allow_per_flight else "")
@@ -90,8 +89,11 @@ def check_ts(who: str, ts, t0, t1, n: int, allow_per_flight: bool = True):
 def check_wind(who: str, wind, n: int):
     if wind is None or not is_concrete(wind):
         return
-    w = np.asarray(wind)
-    if not np.issubdtype(w.dtype, np.number) or w.shape not in ((3,), (n, 3)):
+    try:
+        w = real_array(who, "wind", wind)
+    except (TypeError, ValueError):
+        w = np.zeros(0)
+    if w.shape not in ((3,), (n, 3)):
         raise ValueError(f"{who}: wind must be 3 numbers (W_X, W_Y, W_Z) or shape ({n}, 3), got {wind!r}")
     if not np.all(np.isfinite(w)):
         raise ValueError(f"{who}: wind must be finite, got {wind!r}")
@@ -110,7 +112,7 @@ def _check(params, state0, t1, t0, method, rtol, atol, lanes, devices, max_steps
     if state0.gamma is not None and not needs_gamma(resolved):
         raise ValueError("simulate_fast: this model has no blade angle; state0.gamma must be None")
     check_span("simulate_fast", t0, t1, rtol, atol)
-    check_field("simulate_fast", "u_min", u_min, lo=0.0, lo_open=False)
+    check_scalar("simulate_fast", "u_min", u_min, lo=0.0, lo_open=False)
     for name, v in (("lanes", lanes), ("max_steps", max_steps)):
         if isinstance(v, bool) or not (isinstance(v, (int, np.integer)) and v >= 1):
             raise ValueError(f"simulate_fast: {name} must be a positive integer, got {v!r}")
@@ -128,19 +130,20 @@ def simulate_fast(
     *,
     ts=None,
     model="averaged",
-    method: str = "kencarp4",
-    rtol: float = 1e-6,
-    atol: float = 1e-9,
+    method: str | None = None,
+    rtol: float | None = None,
+    atol: float | None = None,
     t0: float = 0.0,
     dt0=None,
     lanes: int = 512,
-    devices: int = 1,
-    max_steps: int = 200_000,
+    devices: int | None = None,
+    max_steps: int | None = None,
     stop_at_ground: bool = True,
     u_min: float = 1e-2,
     wind=None,
     save: str = "clip",
     metrics: bool = False,
+    integrator: Integrator | None = None,
 ) -> Trajectory:
     """Fly one boomerang or a batch with the fused engine (see :mod:`jaxboom._engine`).
 
@@ -156,37 +159,52 @@ def simulate_fast(
     Accuracy and cost measured on the paper's flight with 5% perturbed parameters to tau = 1000
     (``BENCHMARKS.md``), max relative final-position error against a Dopri8 1e-12 reference:
 
-    ============  ===============  ===============  ==================
-    method        rtol / atol      steps            max rel. error
-    ============  ===============  ===============  ==================
-    kencarp4      3e-5 / 3e-8      505-624          1e-7 (fastest within 1e-6)
-    kencarp4      1e-6 / 1e-9      1430-1570        8e-9
-    dopri5        1e-6 / 1e-9      1080-1270        4e-11 (stability-bound)
-    ============  ===============  ===============  ==================
+    | method   | rtol / atol | steps     | max rel. error             |
+    |----------|-------------|-----------|----------------------------|
+    | kencarp4 | 3e-5 / 3e-8 | 505-624   | 1e-7 (fastest within 1e-6) |
+    | kencarp4 | 1e-6 / 1e-9 | 1430-1570 | 8e-9                       |
+    | dopri5   | 1e-6 / 1e-9 | 1080-1270 | 4e-11 (stability-bound)    |
+
+    KenCarp4 treats the gyroscopic part of the nutation (the J Omega3 terms of domega1/dtau
+    and domega2/dtau) implicitly, so its step is set by accuracy, not by the stability limit
+    that holds explicit methods to h of about 1.
 
     Args:
-        params, state0: the boomerangs and their initial states.
+        params: the boomerangs' :class:`Params` (fields scalars or (B,)).
+        state0: their initial :class:`State` (fields scalars or (B,), ``q`` (4,) or (B, 4)).
         t1: final time tau (> t0).
+        t0: initial time (default 0).
         ts: save times, (n_save,) for every flight or (B, n_save) per flight, non-decreasing
             in [t0, t1]; None keeps the final state only.
         model: any model of :func:`jaxboom.simulate`: ``"averaged"``, ``"printed"``,
             ``"strip"``, ``"blade"``, a :class:`jaxboom.models.LoadsModel` (``Averaged(n)``,
             ``Strip(law=...)``, ``Blade(...)``) or a callable ``rhs(t, state, params)``.
-        method: ``"kencarp4"`` (IMEX, the fast default; loosen the tolerances to profit, see
+        method: ``"kencarp4"`` (IMEX, the default; loosen the tolerances to profit, see
             above) or ``"dopri5"`` (explicit).
-        rtol, atol: tolerances of the RMS error norm over the model components.
+        rtol: relative tolerance of the RMS error norm over the model components (default
+            1e-6 in float64, 1e-5 in float32: :class:`jaxboom.Integrator`).
+        atol: absolute tolerance (default 1e-9 in float64, 1e-6 in float32).
         dt0: first step (default: Hairer's estimate per flight).
         lanes: flights advanced together per loop iteration (per device); pending flights
             refill lanes as flights end. 256-1024 keeps the working set in cache.
         devices: spread the batch over this many local JAX devices (CPU cores exposed with
-            ``XLA_FLAGS=--xla_force_host_platform_device_count=N``), one independent loop each.
-        max_steps, stop_at_ground, u_min: as in :func:`jaxboom.simulate`.
+            ``XLA_FLAGS=--xla_force_host_platform_device_count=N``), one independent loop
+            each (default ``None``: all local devices).
+        max_steps: step limit per flight (default 200,000; then ``Status.MAX_STEPS``).
+        stop_at_ground: stop at X1 = 0 (``Status.GROUND``), as in :func:`jaxboom.simulate`.
+        u_min: stop with ``Status.STALLED`` when u drops below this.
         wind: steady uniform wind (W_X, W_Y, W_Z) in units of V0, shape (3,) or (B, 3), as in
             :func:`jaxboom.simulate`.
         save: ``"clip"`` (steps end on the save times: saved states are as accurate as the
             final one) or ``"dense"`` (cubic Hermite interpolation inside the steps; fewer
             steps when saves are dense, less accurate: ``BENCHMARKS.md``).
         metrics: accumulate :class:`~jaxboom.FlightMetrics` on the fly.
+        integrator: the method, tolerances, first step and step limit as one
+            :class:`jaxboom.Integrator` (instead of the loose keywords; not both).
+
+    Returns:
+        Trajectory: JAX arrays, with the leading axis B for a batched input; ``metrics`` is
+        ``None`` unless ``metrics=True``.
 
     Raises:
         TypeError: ``params``/``state0`` of the wrong type.
@@ -196,10 +214,24 @@ def simulate_fast(
 
     Example:
         >>> import jaxboom as jb
-        >>> tr = jb.simulate_fast(jb.Params.paper(), jb.State.paper(), 100.0)
-        >>> tr.messages()
-        'reached t1'
+        >>> tr = jb.simulate_fast(jb.Params.paper(), jb.State.paper(), 1000.0, ts=jnp.linspace(0.0, 1000.0, 501))
+        >>> tr.messages(), tr.position.shape
+        ('reached t1', (501, 3))
+        >>> p = jb.Params.paper().replace(cy1=jnp.linspace(4.0, 6.0, 64))   # a batch of 64
+        >>> batch = jb.simulate_fast(p, jb.State.paper(), 1000.0, metrics=True)
+        >>> batch.final.position.shape, batch.metrics.closest_distance.shape
+        ((64, 3), (64,))
+        >>> print(np.round(batch.metrics.max_height[:3], 2))   # accumulated in flight, units of l
+        [262.06 263.21 264.35]
     """
+    opts = resolve_integrator(
+        "simulate_fast",
+        integrator,
+        loose=dict(method=method, rtol=rtol, atol=atol, dt0=dt0, max_steps=max_steps),
+        default_method="kencarp4",
+    )
+    method, rtol, atol, dt0, max_steps = opts.method, opts.rtol, opts.atol, opts.dt0, opts.max_steps
+    devices = check_devices("simulate_fast", devices)
     resolved = _check(params, state0, t1, t0, method, rtol, atol, lanes, devices, max_steps, model, save, u_min)
     extra = {}
     if wind is not None:
@@ -213,7 +245,7 @@ def simulate_fast(
     if stop_at_ground and is_concrete(state0.X1) and np.any(np.asarray(state0.X1) <= 0):
         raise ValueError("State.X1 must be > 0 when stop_at_ground=True (launch height)")
     if dt0 is not None:
-        check_field("simulate_fast", "dt0", dt0, lo=0.0)
+        check_scalar("simulate_fast", "dt0", dt0, lo=0.0)
     has_gamma = needs_gamma(resolved)
     n_save = 0 if ts is None else int(np.shape(ts)[-1])
     cfg = Config(

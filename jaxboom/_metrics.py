@@ -5,8 +5,10 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import jax.numpy as jnp
+import numpy as np
 from jaxtyping import Array, ArrayLike, Float, Int
 
+from ._checks import is_concrete, real_array
 from ._simulate import Trajectory
 
 __all__ = ["FlightSummary", "FlightMetrics", "flight_summary"]
@@ -23,6 +25,25 @@ class FlightSummary(NamedTuple):
       samples around the minimum of the squared distance);
     - ``max_height``, ``t_max_height``: top of the flight (X1 is height);
     - ``u_final``, ``Omega3_final``, ``t_end``, ``status``: from the trajectory.
+
+    Attributes:
+        t_turn: time of the far end of the first loop (tau).
+        far_distance: distance from the launch point there (l).
+        t_closest: time of the closest return after ``t_turn`` (tau).
+        closest_distance: the closest return (l).
+        closest_point: (X1, Y1, Z1) at the closest return (l), shape ``(*batch, 3)``.
+        max_height: the top of the flight, X1 (l).
+        t_max_height: its time (tau).
+        u_final: u at the end of the flight.
+        Omega3_final: Omega3 at the end of the flight.
+        t_end: the time the flight ended (tau).
+        status: the :class:`~jaxboom.Status` code.
+
+    Example:
+        >>> traj = jb.simulate_fast(jb.Params.paper(), jb.State.paper(), 1000.0, ts=jnp.linspace(0.0, 1000.0, 501))
+        >>> s = jb.flight_summary(traj)
+        >>> print(np.round(s.closest_point, 3))   # (X1, Y1, Z1): the last sample of a flight still going out
+        [291.116 433.608 468.205]
     """
 
     t_turn: Float[Array, "*batch"]
@@ -45,10 +66,41 @@ def flight_summary(traj: Trajectory, launch: ArrayLike | None = None) -> FlightS
     after the end of the flight are ignored. Accuracy of the closest approach is limited by
     the save spacing (the parabolic refinement is exact for a locally quadratic distance).
     Batched trajectories (from ``jax.vmap``) are handled by broadcasting over leading axes.
+
+    For many flights without stored trajectories, ``simulate_fast(..., metrics=True)``
+    accumulates the same quantities during the flight instead.
+
+    Args:
+        traj: a :class:`~jaxboom.Trajectory` with at least 3 save times.
+        launch: the launch point (X1, Y1, Z1) in units of l; ``None``: the first saved position.
+
+    Returns:
+        FlightSummary: lengths in l, times in l / V0, with the batch shape of ``traj``.
+
+    Raises:
+        ValueError: fewer than 3 save times.
+
+    Example:
+        >>> traj = jb.simulate_fast(jb.Params.paper(), jb.State.paper(), 1000.0, ts=jnp.linspace(0.0, 1000.0, 501))
+        >>> s = jb.flight_summary(traj)
+        >>> round(float(s.max_height), 3), round(float(s.far_distance), 3)   # the turn comes at tau = 2372
+        (291.116, 693.352)
+        >>> jb.Status(int(s.status)).name
+        'COMPLETED'
     """
+    if not isinstance(traj, Trajectory):
+        raise TypeError(f"flight_summary: traj must be a jaxboom.Trajectory, got {type(traj).__name__}")
     pos = traj.position
     if pos.shape[-2] < 3:
         raise ValueError(f"flight_summary needs at least 3 save times, got {pos.shape[-2]}")
+    if launch is not None and is_concrete(launch):
+        a = real_array("flight_summary", "launch", launch)
+        try:
+            np.broadcast_to(a, pos.shape[:-2] + (3,))
+        except ValueError:
+            raise ValueError(f"flight_summary: launch must be (X1, Y1, Z1), got shape {a.shape}") from None
+        if a.shape[-1:] != (3,) or not np.all(np.isfinite(a)):
+            raise ValueError(f"flight_summary: launch must be 3 finite numbers (X1, Y1, Z1), got {launch!r}")
     ts = traj.ts
     ok = traj.reached & jnp.all(jnp.isfinite(pos), axis=-1)
     x0 = pos[..., 0, :] if launch is None else jnp.broadcast_to(jnp.asarray(launch, pos.dtype), pos[..., 0, :].shape)

@@ -26,7 +26,38 @@ __all__ = ["PhysicalParams", "params_from_physical", "params_to_physical", "stat
 
 @dataclasses.dataclass(frozen=True)
 class PhysicalParams:
-    """A boomerang in SI units (see the module docstring for the symbols)."""
+    """A boomerang in SI units (see the module docstring for the symbols).
+
+    :meth:`jaxboom.Params.from_physical` makes the dimensionless :class:`~jaxboom.Params` of it
+    at a throw speed V0: chi = m l^2 / A, J = C / A, k = g l / V0^2, e = offset / l,
+    mu = rho chord l^2 / m.
+
+    Attributes:
+        mass: m, kg (> 0).
+        radius: l, the tip radius, m (> 0).
+        span_fraction: eps in (0, 1]: the wing occupies r in [(1 - eps) l, l].
+        chord: wing chord c, m (> 0).
+        offset: y, m: offset of the line of pressure centres from the radius.
+        A: transverse moment of inertia, kg m^2 (> 0).
+        C: axial moment of inertia, kg m^2 (> 0; 2 A for a flat body of 3 or more arms).
+        beta: wing pitch (setting) angle, rad.
+        cx0: drag coefficient at zero angle of attack.
+        cx1: induced-drag coefficient (cx = cx0 + cx1 alpha^2).
+        cy1: lift slope, 1/rad (cy = cy1 alpha).
+        rho: air density, kg/m^3 (default 1.225, sea level at 15 C).
+        g: gravity, m/s^2 (default 9.81; 0 is weightless).
+
+    Raises:
+        ValueError: a field out of its range or not finite (the message names it).
+
+    Example:
+        >>> phys = jb.preset("cross").boomerang   # 110 g, l = 0.24 m
+        >>> phys.mass, phys.radius
+        (0.11, 0.24)
+        >>> p = jb.Params.from_physical(phys, V0=25.0)
+        >>> round(float(p.J), 6)
+        2.0
+    """
 
     mass: float  # kg
     radius: float  # l, tip radius, m
@@ -55,6 +86,8 @@ def params_from_physical(phys: PhysicalParams, V0: float):
     """Dimensionless :class:`~jaxboom.Params` of ``phys`` thrown at speed ``V0`` (m/s)."""
     from ._params import Params
 
+    if not isinstance(phys, PhysicalParams):
+        raise TypeError(f"from_physical: phys must be a jaxboom.PhysicalParams, got {type(phys).__name__}")
     check_field("from_physical", "V0", V0, lo=0.0)
     l = phys.radius
     return Params(
@@ -206,7 +239,33 @@ def _quat_from_matrix(R: np.ndarray) -> np.ndarray:
 
 
 def trajectory_si(traj, *, l: float, V0: float) -> dict:
-    """A trajectory in metres and seconds: t (s), position (m, X up), speed (m/s), spin (rev/s)."""
+    """A trajectory in metres and seconds: t (s), position (m, X up), speed (m/s), spin (rev/s).
+
+    The time scale is l / V0: t = tau l / V0, position = l (X1, Y1, Z1), speed = u V0 and
+    spin = Omega3 V0 / (2 pi l).
+
+    Args:
+        traj: a :class:`~jaxboom.Trajectory` of the dimensionless model.
+        l: the tip radius, m (the length scale).
+        V0: the throw speed, m/s (the speed scale).
+
+    Returns:
+        dict: numpy arrays ``"t"`` (s, shape ``(n,)``), ``"position"`` (m, ``(n, 3)``, X up),
+        ``"speed"`` (m/s), ``"spin"`` (rev/s) and the float ``"t_end"`` (s), with the leading
+        batch axes of ``traj``.
+
+    Example:
+        >>> traj = jb.simulate_fast(jb.Params.paper(), jb.State.paper(), 1000.0, ts=jnp.linspace(0.0, 1000.0, 501))
+        >>> si = jb.trajectory_si(traj, l=0.24, V0=25.0)
+        >>> round(float(si["t"][-1]), 3), si["position"].shape   # tau = 1000 is 1000 l / V0 = 9.6 s
+        (9.6, (501, 3))
+    """
+    from ._simulate import Trajectory
+
+    if not isinstance(traj, Trajectory):
+        raise TypeError(f"trajectory_si: traj must be a jaxboom.Trajectory, got {type(traj).__name__}")
+    check_field("trajectory_si", "l", l, lo=0.0)
+    check_field("trajectory_si", "V0", V0, lo=0.0)
     st = traj.state
     return {
         "t": np.asarray(traj.ts) * l / V0,

@@ -48,6 +48,7 @@ from __future__ import annotations
 
 import dataclasses
 
+from ._checks import check_field
 from ._params import Params
 from ._physical import PhysicalParams
 from ._state import State
@@ -57,7 +58,35 @@ __all__ = ["Preset", "PRESETS", "preset"]
 
 @dataclasses.dataclass(frozen=True)
 class Preset:
-    """A boomerang (SI), its wing count and a throw of it that returns."""
+    """A boomerang (SI), its wing count and a throw of it that returns.
+
+    The strip-model presets are ``PRESETS["cross"]``, ``["tri"]``, ``["cross_long"]`` and
+    ``["tri_long"]`` (see :func:`preset`; the module docstring says where the numbers come
+    from). Fly one with the dimensionless model: ``params()``, ``state0()`` and ``model()``,
+    with times in units of ``time_scale()`` seconds.
+
+    Attributes:
+        name: the preset's key in :data:`PRESETS`.
+        description: one line on the boomerang.
+        boomerang: the boomerang in SI units (:class:`~jaxboom.PhysicalParams`).
+        n_wings: number of wings (3 or 4).
+        speed: release speed, m/s.
+        spin: spin at release, rev/s.
+        layover: angle of the disc from vertical, deg.
+        elevation: angle of the release velocity above the horizontal, deg.
+        release_height: m.
+
+    Example:
+        >>> pr = jb.preset("tri")
+        >>> pr.n_wings, pr.speed, pr.spin
+        (3, 21.0, 12.0)
+        >>> round(float(pr.state0(spin=13.0).Omega3), 4)   # 2 pi 13 * 0.25 / 21
+        0.9724
+        >>> round(pr.time_scale(), 6)   # seconds per unit of tau: l / V0
+        0.011905
+        >>> pr.model()
+        Strip(law=BoundedLaw(), n_wings=3, n_gamma=64)
+    """
 
     name: str
     description: str
@@ -70,7 +99,22 @@ class Preset:
     release_height: float  # m
 
     def throw(self, **changes) -> dict:
-        """The throw as keywords of :meth:`jaxboom.State.from_throw` (``changes`` override)."""
+        """The throw as keywords of :meth:`jaxboom.State.from_throw` (``changes`` override).
+
+        Args:
+            **changes: new values for ``speed`` (m/s), ``spin`` (rev/s), ``layover``,
+                ``elevation``, ``direction`` (deg), ``release_height``, ``radius`` (m).
+
+        Returns:
+            dict: the keywords.
+
+        Raises:
+            ValueError: a name that is not a field of the throw.
+
+        Example:
+            >>> jb.preset("tri").throw(spin=13.0)["spin"]
+            13.0
+        """
         kw = dict(speed=self.speed, spin=self.spin, layover=self.layover, elevation=self.elevation)
         kw |= dict(release_height=self.release_height, radius=self.boomerang.radius)
         unknown = set(changes) - set(kw) - {"direction"}
@@ -79,11 +123,28 @@ class Preset:
         return kw | changes
 
     def params(self, speed: float | None = None) -> Params:
-        """Dimensionless :class:`~jaxboom.Params` for a throw at ``speed`` (default: the preset's)."""
+        """Dimensionless :class:`~jaxboom.Params` for a throw at ``speed`` (default: the preset's).
+
+        Args:
+            speed: the throw speed V0, m/s (it sets k = g l / V0^2); ``None``: the preset's.
+
+        Returns:
+            Params: ``Params.from_physical(self.boomerang, speed)``.
+        """
         return Params.from_physical(self.boomerang, self.speed if speed is None else speed)
 
     def state0(self, **changes) -> State:
-        """The initial :class:`~jaxboom.State` of the throw (keywords override, e.g. ``spin=13``)."""
+        """The initial :class:`~jaxboom.State` of the throw (keywords override, e.g. ``spin=13``).
+
+        Args:
+            **changes: as in :meth:`throw`; arrays give a batched state.
+
+        Returns:
+            State: ``State.from_throw(**self.throw(**changes))``.
+
+        Raises:
+            ValueError: an unknown name or an invalid value.
+        """
         return State.from_throw(**self.throw(**changes))
 
     def model(self, n_gamma: int = 64):
@@ -93,7 +154,16 @@ class Preset:
         return Strip(law=BoundedLaw(), n_wings=self.n_wings, n_gamma=n_gamma)
 
     def time_scale(self, speed: float | None = None) -> float:
-        """Seconds per unit of tau: l / V0."""
+        """Seconds per unit of tau: l / V0.
+
+        Args:
+            speed: V0, m/s; ``None``: the preset's.
+
+        Returns:
+            float: l / V0 in seconds.
+        """
+        if speed is not None:
+            check_field("Preset.time_scale", "speed", speed, lo=0.0)
         return self.boomerang.radius / (self.speed if speed is None else speed)
 
 
@@ -174,6 +244,11 @@ PRESETS: dict[str, Preset] = {
         release_height=1.8,
     ),
 }
+"""The strip-model presets by name: ``cross``, ``tri``, ``cross_long``, ``tri_long`` (each a :class:`Preset`).
+
+The body presets of the general model, ``vee`` and ``quad``, are case files: :func:`preset`
+returns them as a :class:`~jaxboom.Case`.
+"""
 
 
 BODY_PRESETS = ("vee", "quad")
@@ -188,6 +263,27 @@ def preset(name: str):
     their mass properties from the geometry, momentum-theory inflow, and a throw that comes
     back: the Azuma two-blade planform at 130 g, and a 130 g four-blade cross of 0.25 m blades
     (``jaxboom/data/cases/{vee,quad}.toml``, ``docs/blade_element.md``).
+
+    Args:
+        name: ``"cross"``, ``"tri"``, ``"cross_long"``, ``"tri_long"``, ``"vee"`` or ``"quad"``.
+
+    Returns:
+        Preset | Case: a :class:`Preset` (strip model, SI) for the first four, a
+        :class:`~jaxboom.Case` (general model) for ``"vee"`` and ``"quad"``.
+
+    Raises:
+        ValueError: an unknown name (the message lists the presets).
+
+    Example:
+        >>> jb.preset("cross").boomerang.mass   # kg
+        0.11
+        >>> case = jb.preset("vee")
+        >>> type(case.model).__name__, case.t_max   # fly it with jb.fly(case.model, case.throw, case.t_max)
+        ('BladeElement', 9.0)
+        >>> jb.preset("boomer")
+        Traceback (most recent call last):
+        ...
+        ValueError: unknown preset 'boomer'; choose one of ['cross', 'cross_long', 'tri', 'tri_long', 'vee', 'quad']
     """
     if name in BODY_PRESETS:
         from ._cases import load_case
@@ -195,5 +291,5 @@ def preset(name: str):
         return load_case(name)
     try:
         return PRESETS[name]
-    except KeyError:
+    except (KeyError, TypeError):  # TypeError: an unhashable name, e.g. a list
         raise ValueError(f"unknown preset {name!r}; choose one of {sorted(PRESETS) + list(BODY_PRESETS)}") from None

@@ -44,6 +44,23 @@ class Loads(NamedTuple):
 
     Forces are in units of m V0^2 / l, moments in units of m V0^2 (multiply by chi to get
     the moment in units of A V0^2 / l^2).
+
+    A model of the dimensionless flight is its loads (:class:`jaxboom.models.LoadsModel`);
+    :func:`rigid_body_rhs` turns them into the state derivative.
+
+    Attributes:
+        f_xi: force along xi (in the disc plane, normal to the velocity's plane O eta zeta).
+        f_eta: force along eta (in the disc plane, along the velocity's projection).
+        f_zeta: force along zeta, the disc's normal (the lift of a right-handed boomerang).
+        m_xi: moment about xi.
+        m_eta: moment about eta.
+        m_zeta: moment about zeta (the spin axis: the spin-drag torque).
+
+    Example:
+        >>> p, s = jb.Params.paper(), jb.State.paper()
+        >>> loads = jb.models.averaged.loads(p, s.u, s.phi, s.omega1, s.omega2, s.Omega3)
+        >>> round(float(loads.f_zeta), 6), round(float(loads.m_zeta), 8)   # lift; spin-drag torque
+        (0.015844, -0.00123456)
     """
 
     f_xi: Float[ArrayLike, "*batch"]
@@ -122,7 +139,31 @@ def rigid_body_rates(params: Params, u, c, s, w1, w2, W3, qw, qx, qy, qz, loads:
 
 
 def rigid_body_rhs(params: Params, state: State, loads: Loads, wind=(0.0, 0.0, 0.0)) -> State:
-    """Time derivative of ``state`` under ``loads`` and gravity: :func:`rigid_body_rates` on a State."""
+    """Time derivative of ``state`` under ``loads`` and gravity: :func:`rigid_body_rates` on a State.
+
+    The equations of the module docstring (Kuleshov's eqs. (2)-(6), exact in phi and in the
+    attitude): for example du/dtau = f_eta cos phi + f_zeta sin phi - k (p2 cos phi + p3 sin phi)
+    and dOmega3/dtau = chi m_zeta / J, with (p1, p2, p3) the vertical row of R(q). A new
+    aerodynamic model needs only its loads.
+
+    Args:
+        params: the :class:`~jaxboom.Params` (uses ``k``, ``J``, ``chi``).
+        state: the :class:`~jaxboom.State`; its leaves broadcast with the loads.
+        loads: the aerodynamic :class:`Loads` at ``state``.
+        wind: steady uniform wind (X, Y, Z) in units of V0, added to the position rates.
+
+    Returns:
+        State: d(state)/dtau (``q`` holds dq/dtau; ``gamma`` holds dgamma/dtau = Omega3 -
+        omega3 if ``state`` carries the blade angle, else ``None``).
+
+    Example:
+        >>> p, s = jb.Params.paper(), jb.State.paper()
+        >>> d = jb.rigid_body_rhs(p, s, jb.Loads(0.0, 0.0, 0.0, 0.0, 0.0, 0.0))   # no aerodynamics
+        >>> print(d.position)   # the velocity: u = 1 along Y
+        [0. 1. 0.]
+        >>> float(d.Omega3)
+        0.0
+    """
     q = jnp.asarray(state.q)
     r = rigid_body_rates(
         params,

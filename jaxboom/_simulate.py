@@ -15,8 +15,9 @@ import numpy as np
 import optimistix as optx
 from jaxtyping import Array, ArrayLike, Bool, Float, Int
 
-from ._checks import check_field, is_concrete
+from ._checks import check_scalar, is_concrete, real_array
 from ._controller import GuardedPIDController, _all_finite
+from ._options import Integrator, default_tolerances, resolve_integrator
 from ._params import Params
 from ._state import State
 from .models import get_rhs, needs_gamma
@@ -25,7 +26,25 @@ __all__ = ["Status", "Trajectory", "simulate"]
 
 
 class Status(enum.IntEnum):
-    """How a flight ended. Stored per trajectory as an integer in :attr:`Trajectory.status`."""
+    """How a flight ended. Stored per trajectory as an integer in :attr:`Trajectory.status`.
+
+    The integrators never raise for a flight that ends early (they cannot, under ``jit`` or
+    ``vmap``): they record one of these codes per flight instead, and
+    :meth:`Trajectory.messages` spells it out.
+
+    Attributes:
+        COMPLETED: 0, reached t1.
+        GROUND: 1, the centre of mass reached X1 = 0 (found by an event with root finding).
+        STALLED: 2, u fell below ``u_min``: the model (which divides by u) is no longer valid.
+        MAX_STEPS: 3, the solver used ``max_steps`` steps before t1.
+        FAILED: 4, non-finite state or another solver failure.
+
+    Example:
+        >>> jb.Status(1).name, jb.Status.GROUND.message
+        ('GROUND', 'hit the ground (X1 = 0)')
+        >>> int(jb.Status.MAX_STEPS)
+        3
+    """
 
     COMPLETED = 0  #: reached t1
     GROUND = 1  #: the centre of mass reached X1 = 0 (found by a diffrax event with root finding)
@@ -35,6 +54,7 @@ class Status(enum.IntEnum):
 
     @property
     def message(self) -> str:
+        """The status in plain language, e.g. ``'reached t1'``."""
         return _MESSAGES[self]
 
 
@@ -62,6 +82,27 @@ class Trajectory(eqx.Module):
     - ``n_steps``: accepted solver steps.
     - ``metrics``: :class:`~jaxboom.FlightMetrics` accumulated during the flight
       (``simulate_fast(..., metrics=True)`` and the jobs built on it), else None.
+
+    :func:`~jaxboom.simulate_fast` and :func:`~jaxboom.simulate_batch` return the same class,
+    with the batch axes of their inputs leading.
+
+    Attributes:
+        ts: save times, shape ``(*batch, n)`` (tau, units of l / V0).
+        state: the :class:`State` at ``ts``; ``inf`` after the end of the flight.
+        final: the :class:`State` at ``t_end``.
+        t_end: the time the flight ended, shape ``batch``.
+        status: :class:`Status` codes (int32), shape ``batch``.
+        n_steps: accepted solver steps, shape ``batch``.
+        metrics: ``FlightMetrics`` accumulated in flight, or ``None``.
+
+    Example:
+        >>> traj = jb.simulate_fast(jb.Params.paper(), jb.State.paper(), 1000.0, ts=jnp.linspace(0.0, 1000.0, 501))
+        >>> traj.position.shape, traj.euler.shape   # (n, 3): X1 (height), Y1, Z1; theta, sigma, psi
+        ((501, 3), (501, 3))
+        >>> print(traj.position[-1].round(3))   # at tau = 1000, units of l
+        [291.116 433.608 468.205]
+        >>> traj.messages(), bool(traj.reached.all())
+        ('reached t1', True)
     """
 
     ts: Float[Array, "*batch n"]
@@ -88,7 +129,12 @@ class Trajectory(eqx.Module):
         return self.ts <= self.t_end[..., None]
 
     def messages(self) -> list[str] | str:
-        """Plain-language status, one string (or a nested list for batched trajectories)."""
+        """Plain-language status, one string (or a nested list for batched trajectories).
+
+        Returns:
+            str | list: :attr:`Status.message` of each flight, e.g. ``'reached t1'`` or
+            ``'hit the ground (X1 = 0)'``; nested lists with the batch shape.
+        """
         codes = np.asarray(self.status)
         if codes.ndim == 0:
             return Status(int(codes)).message
@@ -121,10 +167,10 @@ class _Stalled(eqx.Module):
 
 def check_span(who: str, t0, t1, rtol, atol) -> None:
     """Finite times with t1 > t0 and non-negative tolerances (ValueError naming ``who``)."""
-    check_field(who, "rtol", rtol, lo=0.0)
-    check_field(who, "atol", atol, lo=0.0)
-    check_field(who, "t0", t0)
-    check_field(who, "t1", t1)
+    check_scalar(who, "rtol", rtol, lo=0.0)
+    check_scalar(who, "atol", atol, lo=0.0)
+    check_scalar(who, "t0", t0)
+    check_scalar(who, "t1", t1)
     if is_concrete(t0) and is_concrete(t1) and not float(t1) > float(t0):
         raise ValueError(f"{who}: t1 must be greater than t0 (t0={float(t0)}, t1={float(t1)})")
 
@@ -147,7 +193,7 @@ def _check_inputs(params, state0, t0, t1, ts, rtol, atol):
     state0.validate()
     check_span("simulate", t0, t1, rtol, atol)
     if ts is not None and is_concrete(ts):
-        a = np.asarray(ts)
+        a = real_array("simulate", "ts", ts)
         if a.ndim != 1 or a.size == 0:
             raise ValueError(f"simulate: ts must be a non-empty 1-D array, got shape {a.shape}")
         if not np.all(np.isfinite(a)):
@@ -159,10 +205,26 @@ def _check_inputs(params, state0, t0, t1, ts, rtol, atol):
 
 
 def validate_flight(
-    params, state0, t1, *, ts=None, model="averaged", rtol=1e-8, atol=1e-10, t0=0.0, stop_at_ground=True, **_ignored
+    params,
+    state0,
+    t1,
+    *,
+    ts=None,
+    model="averaged",
+    rtol=None,
+    atol=None,
+    t0=0.0,
+    stop_at_ground=True,
+    u_min=1e-2,
+    solver=None,
+    **_ignored,
 ) -> None:
     """The input checks of :func:`simulate`, without flying (raises ``ValueError``/``TypeError``)."""
-    _check_inputs(params, state0, t0, t1, ts, rtol, atol)
+    check_scalar("simulate", "u_min", u_min, lo=0.0, lo_open=False)
+    if solver is not None and not isinstance(solver, diffrax.AbstractSolver):
+        raise TypeError(f"simulate: solver must be a diffrax solver (e.g. Tsit5()), got {type(solver).__name__}")
+    rtol0, atol0 = default_tolerances()
+    _check_inputs(params, state0, t0, t1, ts, rtol0 if rtol is None else rtol, atol0 if atol is None else atol)
     if is_concrete(state0.X1) and stop_at_ground and float(state0.X1) <= 0:
         raise ValueError(f"State.X1 must be > 0 when stop_at_ground=True (launch height), got {float(state0.X1)}")
     get_rhs(model)
@@ -175,17 +237,19 @@ def simulate(
     *,
     ts: ArrayLike | None = None,
     model: str | Callable = "averaged",
-    rtol: float = 1e-8,
-    atol: float = 1e-10,
+    rtol: float | None = None,
+    atol: float | None = None,
     t0: float | ArrayLike = 0.0,
     solver: diffrax.AbstractSolver | None = None,
     dt0: float | None = None,
-    max_steps: int = 200_000,
+    max_steps: int | None = None,
     stop_at_ground: bool = True,
     u_min: float = 1e-2,
     adjoint: diffrax.AbstractAdjoint | None = None,
     progress: bool | diffrax.AbstractProgressMeter = False,
     wind: ArrayLike | None = None,
+    method: str | None = None,
+    integrator: Integrator | None = None,
 ) -> Trajectory:
     """Fly one boomerang from ``state0`` over tau in [t0, t1] (dimensionless time V0 t / l).
 
@@ -201,19 +265,34 @@ def simulate(
     ``adjoint=diffrax.ForwardMode()`` for ``jax.jvp``/``jax.jacfwd``). For reference results
     enable float64 (``jax.config.update("jax_enable_x64", True)``) before creating arrays.
 
+    The equations are d state / d tau = f(state; params): for a :class:`~jaxboom.models.LoadsModel`
+    the model's loads through the rigid-body core (:func:`jaxboom.rigid_body_rhs`), e.g.
+    dOmega3/dtau = chi m_zeta / J and d(X1, Y1, Z1)/dtau = u R(q) (0, cos phi, sin phi). Lengths
+    are in units of the tip radius l, times in l / V0. For many flights the fused engine
+    (:func:`jaxboom.simulate_fast`) is faster; this is the reference it is tested against.
+
     Args:
         params: a single (unbatched) :class:`Params`.
         state0: the initial :class:`State`.
         t1: final time (> t0).
         ts: non-decreasing save times in [t0, t1], or None.
+        t0: initial time (default 0).
         model: ``"averaged"`` (corrected closed form), ``"printed"`` (the paper's
             equations as printed), ``"strip"`` (gamma-averaged strip theory by quadrature),
             ``"blade"`` (unaveraged, blade angle in the state), or a callable
             ``rhs(t, state, params) -> State`` such as ``models.Strip(law=models.BoundedLaw())``.
-        rtol, atol: step-size controller tolerances.
+        rtol: relative tolerance of the step-size controller (default 1e-6 in float64, 1e-5
+            in float32: :class:`jaxboom.Integrator`; below ten machine epsilons it warns,
+            :class:`jaxboom.ToleranceWarning`).
+        atol: absolute tolerance, units of the state (default 1e-9 in float64, 1e-6 in
+            float32).
         solver: a diffrax solver (default ``diffrax.Tsit5()``).
+        method: a diffrax solver by name (``"tsit5"``, ``"dopri5"``, ``"dopri8"``,
+            ``"kvaerno5"``), instead of ``solver``.
         dt0: initial step (default: chosen by diffrax).
-        max_steps: step limit; exceeding it sets ``Status.MAX_STEPS``.
+        max_steps: step limit (default 200,000); exceeding it sets ``Status.MAX_STEPS``.
+        integrator: method, tolerances, first step and step limit as one
+            :class:`jaxboom.Integrator` (instead of the loose keywords; not both).
         stop_at_ground: stop at X1 = 0 (``Status.GROUND``).
         u_min: stop with ``Status.STALLED`` when u drops below this.
         adjoint: a diffrax adjoint (default ``diffrax.RecursiveCheckpointAdjoint()``).
@@ -223,12 +302,55 @@ def simulate(
             ground track drifts, d(X1, Y1, Z1)/dtau = u R (0, cos phi, sin phi) + wind.
         progress: ``True`` shows progress (a tqdm bar on a terminal, a line per 10% otherwise);
             or pass any diffrax progress meter. Meant for single, un-vmapped flights.
+
+    Returns:
+        Trajectory: the states at ``ts`` (``inf`` after the end of the flight), the final
+        state at ``t_end``, the :class:`Status` and the number of steps (JAX arrays).
+
+    Raises:
+        TypeError: ``params`` or ``state0`` of the wrong type, or ``integrator`` not an
+            :class:`jaxboom.Integrator`.
+        ValueError: batched ``params``/``state0`` (use ``jax.vmap``, :func:`jaxboom.simulate_batch`
+            or :func:`jaxboom.simulate_fast`), ``t1 <= t0``, bad ``ts`` (empty, not 1-D, not
+            finite, decreasing, outside [t0, t1]), an unknown model or method, both
+            ``solver`` and ``method``, both ``integrator`` and loose keywords, out-of-range
+            tolerances, or X1 <= 0 at launch with ``stop_at_ground``. Concrete values only:
+            under ``jit`` a failing flight reports its :class:`Status` instead.
+
+    Example:
+        >>> traj = jb.simulate(jb.Params.paper(), jb.State.paper(), 10.0, ts=jnp.linspace(0.0, 10.0, 5))
+        >>> print(traj.position[-1].round(3))   # (X1, Y1, Z1) at tau = 10, units of l
+        [20.235  9.958  0.412]
+        >>> traj.messages(), jb.Status(int(traj.status)).name
+        ('reached t1', 'COMPLETED')
     """
-    validate_flight(params, state0, t1, ts=ts, model=model, rtol=rtol, atol=atol, t0=t0, stop_at_ground=stop_at_ground)
+    opts = resolve_integrator(
+        "simulate", integrator, loose=dict(method=method, rtol=rtol, atol=atol, dt0=dt0, max_steps=max_steps)
+    )
+    rtol, atol, dt0, max_steps = opts.rtol, opts.atol, opts.dt0, opts.max_steps
+    if opts.method is not None:
+        if solver is not None:
+            raise ValueError("simulate: give solver= (a diffrax solver) or a method name, not both")
+        if opts.method not in _SOLVERS:
+            raise ValueError(f"simulate: method must be one of {tuple(_SOLVERS)}, got {opts.method!r}")
+        solver = _SOLVERS[opts.method]()
+    validate_flight(
+        params,
+        state0,
+        t1,
+        ts=ts,
+        model=model,
+        rtol=rtol,
+        atol=atol,
+        t0=t0,
+        stop_at_ground=stop_at_ground,
+        u_min=u_min,
+        solver=solver,
+    )
     rhs = get_rhs(model)
     if wind is not None:
         if is_concrete(wind):
-            w = np.asarray(wind, dtype=float)
+            w = real_array("simulate", "wind", wind)
             if w.shape != (3,) or not np.all(np.isfinite(w)):
                 raise ValueError(f"simulate: wind must be 3 finite numbers (W_X, W_Y, W_Z), got {wind!r}")
         rhs = _WithWind(rhs, jnp.asarray(wind))
@@ -274,6 +396,9 @@ def simulate(
     return Trajectory(
         ts=save_ts, state=states, final=final, t_end=t_end, status=status, n_steps=sol.stats["num_accepted_steps"]
     )
+
+
+_SOLVERS = {"tsit5": diffrax.Tsit5, "dopri5": diffrax.Dopri5, "dopri8": diffrax.Dopri8, "kvaerno5": diffrax.Kvaerno5}
 
 
 def _progress_meter(progress) -> diffrax.AbstractProgressMeter:

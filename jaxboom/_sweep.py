@@ -8,8 +8,8 @@ A spec (a dict, or a TOML file for the CLI)::
     t1 = 1000.0              # horizon (dimensionless tau)
     engine = "fused"         # "fused" (jaxboom.simulate_fast, the default) or "diffrax" (the reference)
     method = "kencarp4"      # fused engine: "kencarp4" or "dopri5"
-    rtol = 1e-6
-    atol = 1e-9
+    rtol = 1e-6              # default 1e-6 with x64, 1e-5 without (the table of jaxboom.Integrator)
+    atol = 1e-9              # default 1e-9 with x64, 1e-6 without
     max_steps = 200000
     n_save = 201             # engine = "diffrax" only: saved samples per flight, for the metrics
     catch_radius = 5.0       # "came back" if the closest return is within this (units of l)
@@ -48,7 +48,8 @@ seconds (columns ending ``_m``, ``_s``, ``_mps``, ``_rps``).
 Distributions: ``fixed`` (value), ``normal`` (mean and std or rel_std), ``uniform`` (low,
 high), ``loguniform`` (low > 0, high), ``grid`` (values: the sweep covers the Cartesian
 product of all grid fields, with ``n`` random draws at each grid point). Each field draws from
-its own stream ``numpy.random.default_rng([seed, i])``, so the samples are reproducible.
+its own stream ``numpy.random.default_rng([seed, crc32(name)])`` keyed by its name (e.g.
+``"params.cy1"``), so the samples are reproducible and adding a field changes no other draw.
 
 Per throw: the final state, ``landed``/``t_land``/``land_Y1``/``land_Z1`` (ground impact;
 NaN when ``landed`` is false), ``max_height``, ``max_range`` (largest horizontal distance
@@ -79,8 +80,11 @@ import os
 import pathlib
 import time
 import types
+import zlib
 
 import numpy as np
+
+from ._options import check_devices
 
 __all__ = ["sweep", "load_spec", "sample_inputs", "validate_spec", "check_samples"]
 
@@ -110,8 +114,8 @@ _DEFAULTS = dict(
     n=1,
     seed=0,
     model="averaged",
-    rtol=1e-6,
-    atol=1e-9,
+    rtol=None,  # None: the dtype's default (1e-6 / 1e-9 with x64, 1e-5 / 1e-6 without; jaxboom.Integrator)
+    atol=None,
     n_save=201,
     chunk_size=8192,
     x64=True,
@@ -131,11 +135,37 @@ _DISTS = {
 
 
 def load_spec(path) -> dict:
-    """Read a TOML sweep spec."""
+    """Read a TOML sweep spec.
+
+    Only the TOML is parsed here; :func:`sweep` validates the spec (and every sampled row)
+    before the first chunk flies.
+
+    Args:
+        path: the spec file (TOML), e.g. ``examples/sweep_spin_layover.toml``.
+
+    Returns:
+        dict: the spec as a dictionary, which :func:`sweep` also accepts.
+
+    Raises:
+        FileNotFoundError: no such file.
+        ValueError: the file is not valid TOML (or not UTF-8 text); the message names the file.
+        TypeError: ``path`` is not a path.
+
+    Example:
+        >>> spec = jb.load_spec("examples/sweep_spin_layover.toml")   # from the repository root
+        >>> spec["model"], sorted(spec["state"])
+        ('averaged', ['Omega3', 'theta'])
+    """
     import tomllib
 
+    from ._checks import check_path
+
+    check_path("load_spec", "path", path)
     with open(path, "rb") as fh:
-        return tomllib.load(fh)
+        try:
+            return tomllib.load(fh)
+        except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+            raise ValueError(f"{path}: not a valid TOML sweep spec ({exc})") from None
 
 
 def _norm_dist(where: str, d) -> dict:
@@ -200,7 +230,7 @@ def validate_spec(spec: dict) -> dict:
     if preset_name is not None:
         from ._presets import PRESETS
 
-        if preset_name not in PRESETS:
+        if not isinstance(preset_name, str) or preset_name not in PRESETS:
             raise ValueError(f"sweep: preset must be one of {sorted(PRESETS)}, got {preset_name!r}")
         if spec.get("params") or spec.get("state") or "model" in spec:
             raise ValueError("sweep: a spec with a preset samples [throw] only (no [params], [state] or model)")
@@ -213,6 +243,8 @@ def validate_spec(spec: dict) -> dict:
 
     if out["engine"] not in ENGINES:
         raise ValueError(f"sweep: engine must be one of {ENGINES}, got {out['engine']!r}")
+    if not isinstance(out["x64"], bool):
+        raise ValueError(f"sweep: x64 must be true or false, got {out['x64']!r}")
     if out["method"] not in METHODS:
         raise ValueError(f"sweep: method must be one of {METHODS}, got {out['method']!r}")
     for key in ("n", "seed", "n_save", "chunk_size", "max_steps", "lanes"):
@@ -223,6 +255,11 @@ def validate_spec(spec: dict) -> dict:
         raise ValueError(f"sweep: n must be a positive count, got {out['n']}")
     if out["chunk_size"] < 1 or out["n_save"] < 3 or out["seed"] < 0 or out["max_steps"] < 1 or out["lanes"] < 1:
         raise ValueError("sweep: chunk_size, max_steps and lanes must be >= 1, n_save >= 3 and seed >= 0")
+    from ._options import default_tolerances
+
+    rtol0, atol0 = default_tolerances("float64" if out["x64"] else "float32")
+    out["rtol"] = rtol0 if out["rtol"] is None else out["rtol"]
+    out["atol"] = atol0 if out["atol"] is None else out["atol"]
     for key in ("t1", "rtol", "atol", "catch_radius"):
         v = out[key]
         if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or not v > 0:
@@ -230,7 +267,7 @@ def validate_spec(spec: dict) -> dict:
         out[key] = float(v)
     from .models import MODELS
 
-    if out["model"] not in MODELS:
+    if not isinstance(out["model"], str) or out["model"] not in MODELS:
         raise ValueError(f"sweep: model must be one of {sorted(MODELS)}, got {out['model']!r}")
     params = spec.get("params", {}) or {}
     state = spec.get("state", {}) or {}
@@ -274,10 +311,11 @@ def sample_inputs(spec: dict) -> dict[str, np.ndarray]:
         reps = np.repeat(np.asarray(mesh, dtype=float), spec["n"], axis=0)  # n draws per grid point
         for j, (g, k, _) in enumerate(grid_fields):
             cols[f"{g}.{k}"] = reps[:, j]
-    for i, (g, k, d) in enumerate(fields):
+    for g, k, d in fields:
         if d["dist"] == "grid":
             continue
-        rng = np.random.default_rng([spec["seed"], i])
+        # a stream per field, keyed by its name: adding or removing a field leaves the others' draws alone
+        rng = np.random.default_rng([spec["seed"], zlib.crc32(f"{g}.{k}".encode())])
         if d["dist"] == "fixed":
             v = np.full(n_total, d["value"])
         elif d["dist"] == "normal":
@@ -459,10 +497,12 @@ def run_chunk(spec_json: str, inputs: dict, n: int, n_devices: int = 1) -> dict:
     """Fly one chunk of ``n`` sampled throws; returns the metric columns (numpy). Also the Dask task."""
     import jax
 
+    from ._compat import enable_x64
+
     spec = json.loads(spec_json)
     size = int(math.ceil(spec["chunk_size"] / n_devices) * n_devices)
     # float64 or not as the spec says, without touching the caller's global JAX configuration
-    with jax.enable_x64(spec["x64"]):
+    with enable_x64(spec["x64"]):
         P, S = _build(inputs, 0, n, size, spec["preset"])
         if spec["engine"] == "fused":
             from ._fused import simulate_fast
@@ -497,6 +537,13 @@ def _versions() -> dict:
     return {"jaxboom": __version__, "jax": jax.__version__, "diffrax": diffrax.__version__}
 
 
+def _require_pyarrow():
+    import importlib.util
+
+    if importlib.util.find_spec("pyarrow") is None:
+        raise ImportError("sweep writes Parquet and CSV tables with pyarrow: pip install 'jaxboom[sweep]'")
+
+
 def _write_table(path: pathlib.Path, table: dict, meta: dict):
     import pyarrow as pa
     import pyarrow.parquet as pq
@@ -518,19 +565,48 @@ def sweep(spec, out_dir="sweep_out", *, client=None, devices: int | None = None,
     (each compiles once and takes chunks) and this process assembles the table. ``devices``:
     local JAX devices per chunk (default all).
 
+    Args:
+        spec: the sweep, a dict or the path of a TOML file (the format is in the module
+            docstring: ``n``, ``seed``, ``model``, ``t1``, tolerances, ``[params]``,
+            ``[state]``, or ``preset`` and ``[throw]``).
+        out_dir: the folder for the chunk files and ``sweep.parquet`` / ``sweep.csv``.
+        client: a ``dask.distributed.Client`` to run the chunks on, or ``None`` (this process).
+        devices: local JAX devices per chunk (``None``: all).
+        progress: show a progress bar.
+
+    Returns:
+        dict: column name -> numpy array of length N (the number of throws): the sampled
+        inputs (``params.cy1``, ``state.Omega3``, ``throw.speed``, ...), the final state and
+        the metrics (``landed``, ``max_height``, ``closest_distance``, ``returned``,
+        ``status``, ...), dimensionless, or in SI units with a preset.
+
     Raises:
         ValueError: a bad spec or a sampled row out of range (before anything is written), or
             a folder that holds a different sweep.
+        ImportError: pyarrow (the ``sweep`` extra) is not installed.
 
     Example:
-        >>> table = jb.sweep({"n": 16, "t1": 300.0, "state": {"Omega3": {"dist": "uniform",
-        ...     "low": 1.4, "high": 1.6}}}, "out/sweep_doc", progress=False)   # doctest: +SKIP
+        >>> import tempfile
+        >>> spec = {"n": 8, "t1": 50.0, "state": {"Omega3": {"dist": "uniform", "low": 1.4, "high": 1.6}}}
+        >>> table = jb.sweep(spec, tempfile.mkdtemp(), progress=False)
+        >>> table["state.Omega3"].shape, sorted(set(table["status"].tolist()))   # 8 throws, all reached t1
+        ((8,), [0])
     """
-    import jax
 
     if not isinstance(spec, dict):
-        spec = load_spec(spec)
-    spec = validate_spec(spec)
+        from ._checks import check_path
+
+        check_path("sweep", "spec (a dict or the path of a TOML file)", spec)
+        path = spec
+        try:
+            spec = validate_spec(load_spec(path))
+        except ValueError as exc:  # name the file the bad key is in
+            msg = str(exc)
+            raise ValueError(msg if msg.startswith(str(path)) else f"{path}: {msg}") from None
+    else:
+        spec = validate_spec(spec)
+    _require_pyarrow()  # the table is Parquet and CSV: fail before any flight, not after the last one
+    n_dev = check_devices("sweep", devices)
     spec_json = json.dumps(spec, sort_keys=True)
     digest = hashlib.sha256(spec_json.encode()).hexdigest()[:16]
     inputs = sample_inputs(spec)
@@ -551,7 +627,6 @@ def sweep(spec, out_dir="sweep_out", *, client=None, devices: int | None = None,
     n_total = _total(spec)
     cs = spec["chunk_size"]
     n_chunks = math.ceil(n_total / cs)
-    n_dev = len(jax.devices()) if devices is None else int(devices)
     todo = [i for i in range(n_chunks) if not (chunks_dir / f"chunk_{i:06d}.parquet").exists()]
     bar = None
     if progress:

@@ -1,4 +1,22 @@
-"""Command-line interface: ``jaxboom paper`` (the paper's flight, both models)."""
+"""Command-line interface, ``jaxboom COMMAND [options]`` (``jaxboom COMMAND --help`` lists the options).
+
+Commands:
+
+- ``jaxboom paper``: fly the paper's boomerang with the corrected and the printed equations;
+  writes CSV, PNG and a JSON summary (``make demo``).
+- ``jaxboom fit DATA.csv``: fit :class:`~jaxboom.Params` fields to observed positions
+  (CSV: t, X1, Y1, Z1) of the paper's launch; writes ``fit.png``.
+- ``jaxboom sweep SPEC.toml``: run a declarative Monte-Carlo sweep to a resumable
+  Parquet/CSV table, optionally on a Dask cluster (``--scheduler``).
+- ``jaxboom aim``: find the release that brings a boomerang of the general blade-element
+  model back to the catch point, and its tolerance table (gradients through the flight).
+- ``jaxboom throw``: fly a throw in metres and plot it: a body preset (``vee``, ``quad``) or a
+  case file of the general model (``--case``), or the strip model with a strip preset
+  (``--preset cross``, ``tri``, ``cross_long``, ``tri_long``) or boomerang flags.
+
+Bad arguments exit with status 2 and a one-line message. :func:`main` runs the commands in
+float64 without changing the caller's global JAX configuration.
+"""
 
 from __future__ import annotations
 
@@ -9,6 +27,17 @@ import sys
 import time
 
 __all__ = ["main"]
+
+
+def _draw(plot, *args, **kwargs) -> bool:
+    """Draw a figure with ``plot`` if matplotlib (the ``plot`` extra) is there; else say it was skipped."""
+    from .plotting import have_matplotlib
+
+    if not have_matplotlib():
+        print("figure skipped: matplotlib is not installed (pip install 'jaxboom[plot]')")
+        return False
+    plot(*args, **kwargs)
+    return True
 
 
 def _paper(args: argparse.Namespace) -> int:
@@ -45,10 +74,13 @@ def _paper(args: argparse.Namespace) -> int:
         steps = int(traj.n_steps)
         print(f"  {traj.messages()} at tau={float(traj.t_end):.1f} after {steps} steps, {wall:.1f} s; wrote {csv_path}")
     fig_path = out / "paper_flight.png"
-    plot_flights(
-        flights, title="Kuleshov (2010) parameters and initial state: corrected vs printed equations", path=fig_path
-    )
-    print(f"wrote {fig_path}\n")
+    if _draw(
+        plot_flights,
+        flights,
+        title="Kuleshov (2010) parameters and initial state: corrected vs printed equations",
+        path=fig_path,
+    ):
+        print(f"wrote {fig_path}\n")
     rows = [
         ("closest return after first turn (l)", lambda s: f"{float(s.closest_distance):.2f}"),
         ("  ... at tau", lambda s: f"{float(s.t_closest):.0f}"),
@@ -91,8 +123,11 @@ def _fit(args: argparse.Namespace) -> int:
     if args.start:
         changes = {}
         for item in args.start.split(","):
-            name, _, val = item.partition("=")
-            changes[name.strip()] = float(val)
+            name, eq, val = item.partition("=")
+            try:
+                changes[name.strip()] = float(val) if eq else float("")
+            except ValueError:
+                raise SystemExit(f"--start takes name=value pairs such as cx0=0.013,cx1=2.8, got {item!r}") from None
         params0 = params0.replace(**changes)
     state0 = State.paper()
     print(
@@ -105,7 +140,7 @@ def _fit(args: argparse.Namespace) -> int:
         state0,
         ts,
         pos,
-        fit=fields,
+        fields=fields,
         model=args.model,
         optimizer=args.optimizer,
         engine=args.engine,
@@ -127,12 +162,12 @@ def _fit(args: argparse.Namespace) -> int:
     dense = np.linspace(0, ts.max(), 1001)
     tr0 = simulate_fast(params0, state0, float(ts.max()), ts=dense, model=args.model)
     tr1 = simulate_fast(res.params, state0, float(ts.max()), ts=dense, model=args.model)
-    import matplotlib
+    from .plotting import have_matplotlib, new_figure
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig = plt.figure(figsize=(14, 4.8), layout="constrained")
+    if not have_matplotlib():
+        print("figure skipped: matplotlib is not installed (pip install 'jaxboom[plot]')")
+        return 0 if bool(res.converged) else 1
+    fig = new_figure(figsize=(14, 4.8), layout="constrained")
     ax = fig.add_subplot(1, 3, 1, projection="3d")
     ax.scatter(pos[:, 1], pos[:, 2], pos[:, 0], s=3, color="k", alpha=0.5, label="observed")
     for tr, lab, col in ((tr0, "start", "tab:grey"), (tr1, "fitted", "tab:red")):
@@ -251,8 +286,8 @@ def _aim(args: argparse.Namespace) -> int:
         flight=summarize(flights["aimed"]),
     )
     (out / "aim.json").write_text(json.dumps(summary, indent=2) + "\n")
-    plot_body_flights(flights, title=f"{case.name}: first guess and aimed throw", path=out / "aim.png")
-    print(f"wrote {out / 'aim.json'}, {out / 'aim.png'}")
+    drawn = _draw(plot_body_flights, flights, title=f"{case.name}: first guess and aimed throw", path=out / "aim.png")
+    print(f"wrote {out / 'aim.json'}" + (f", {out / 'aim.png'}" if drawn else ""))
     return 0 if res.converged else 1
 
 
@@ -283,7 +318,7 @@ def _throw_case(args: argparse.Namespace) -> int:
         f"{case.name}: {throw.speed:g} m/s, {throw.spin:g} rev/s, layover {throw.layover:g} deg"
         f" ({case.model.inflow} inflow)"
     )
-    plot_body_flights({case.name: flight}, title=title, path=out / "throw.png")
+    _draw(plot_body_flights, {case.name: flight}, title=title, path=out / "throw.png")
     print(title)
     print(f"  {flight.messages()} after {s['t_end_s']:.2f} s; end point {s['land_m']:.2f} m from the thrower")
     print(f"  farthest {s['far_m']:.2f} m at {s['t_far_s']:.2f} s; top height {s['top_m']:.2f} m")
@@ -318,6 +353,13 @@ _STRIP_FLAGS = (
 
 
 def _throw(args: argparse.Namespace) -> int:
+    import math
+
+    for flag in ("wind", "wind_from", "max_time"):
+        v = getattr(args, flag)
+        if v is not None and not math.isfinite(v) or flag == "max_time" and v is not None and v <= 0:
+            what = "positive and finite" if flag == "max_time" else "finite"
+            raise SystemExit(f"--{flag.replace('_', '-')} must be {what}, got {v}")
     strip = any(getattr(args, k) is not None for k in _STRIP_FLAGS)
     if not args.case and not strip and not args.wind:
         args.case = DEFAULT_THROW_CASE  # the general model's returning preset; throw flags override its throw
@@ -385,8 +427,7 @@ def _throw(args: argparse.Namespace) -> int:
         cx1=args.cx1,
         cy1=args.cy1,
     )
-    params = Params.from_physical(phys, V0)
-    state0 = State.from_throw(
+    state0 = State.from_throw(  # first: a bad --speed is named as the speed, not as V0
         speed=V0,
         spin=args.spin,
         radius=l,
@@ -395,6 +436,7 @@ def _throw(args: argparse.Namespace) -> int:
         direction=0.0 if args.direction is None else args.direction,
         release_height=args.height,
     )
+    params = Params.from_physical(phys, V0)
     t1 = args.max_time * V0 / l
     ts = np.linspace(0.0, t1, 1201)
     wind = None
@@ -421,13 +463,14 @@ def _throw(args: argparse.Namespace) -> int:
     d_ret, t_ret = float(summ.closest_distance) * l, float(summ.t_closest) * l / V0
     print(f"  closest return after the turn: {d_ret:.2f} m at {t_ret:.2f} s")
     print(f"  top height {float(summ.max_height) * l:.2f} m; farthest point {float(summ.far_distance) * l:.2f} m")
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from .plotting import have_matplotlib, new_figure
 
     pos = si["position"][ok]
-    fig, ax = plt.subplots(1, 3, figsize=(15, 4.6), layout="constrained")
+    if not have_matplotlib():
+        print("figure skipped: matplotlib is not installed (pip install 'jaxboom[plot]')")
+        return 0
+    fig = new_figure(figsize=(15, 4.6), layout="constrained")
+    ax = fig.subplots(1, 3)
     ax[0].plot(pos[:, 2], pos[:, 1], color="tab:blue")
     ax[0].plot([0], [0], "k*", ms=12, label="thrower")
     ax[0].plot([pos[-1, 2]], [pos[-1, 1]], "rx", ms=10, label="end")
@@ -557,15 +600,32 @@ def main(argv: list[str] | None = None) -> int:
     t.set_defaults(func=_throw)
     args = parser.parse_args(argv)
     if args.command == "paper":
-        if not args.t1 > 0:
-            parser.error("--t1 must be positive")
+        if not 0 < args.t1 < float("inf"):
+            parser.error("--t1 must be positive and finite")
         if args.n_save < 3:
             parser.error("--n-save must be at least 3")
-    import jax
 
     # float64 for these commands, as a context: a Python caller's global JAX configuration is untouched
-    with jax.enable_x64(True):
-        return args.func(args)
+    from ._compat import enable_x64
+
+    try:
+        with enable_x64(True):
+            return args.func(args)
+    except SystemExit as exc:
+        if isinstance(exc.code, str):  # a command's own usage error: exit 2, like argparse's
+            _fail(args.command, exc.code.removeprefix(f"jaxboom {args.command}: "))
+        raise
+    except (ValueError, TypeError, OSError) as exc:  # bad input found by the library: no traceback
+        _fail(args.command, exc)
+
+
+def _fail(command: str, message) -> None:
+    """Exit with status 2 and one line ``jaxboom COMMAND: error: MESSAGE`` on stderr (as argparse does)."""
+    msg = " ".join(str(message).split())
+    print(f"jaxboom {command}: error: {msg}", file=sys.stderr)
+    exc = SystemExit(msg)
+    exc.code = 2
+    raise exc from None
 
 
 if __name__ == "__main__":

@@ -1,4 +1,8 @@
-"""Figures of flights (matplotlib, imported lazily so the core never needs a display)."""
+"""Figures of flights (matplotlib, the ``plot`` extra, imported lazily so the core never needs it).
+
+Figures are ``matplotlib.figure.Figure`` objects made without pyplot: drawing one switches no
+backend and registers nothing in pyplot's global state.
+"""
 
 from __future__ import annotations
 
@@ -8,7 +12,7 @@ import numpy as np
 
 from ._simulate import Trajectory
 
-__all__ = ["plot_flights", "plot_body_flights"]
+__all__ = ["plot_flights", "plot_body_flights", "new_figure", "have_matplotlib"]
 
 _COLOURS = ("tab:blue", "tab:red", "tab:green", "tab:purple", "tab:orange")
 
@@ -25,14 +29,28 @@ def plot_flights(flights: Mapping[str, Trajectory], *, title: str | None = None,
     track (Z1 against Y1, the horizontal plane), and time histories of u, Omega3, phi and
     sigma (the Euler angle that is singular at +-90 degrees, dashed lines).
     Returns the matplotlib ``Figure``.
+
+    Args:
+        flights: label -> :class:`~jaxboom.Trajectory` (unbatched, saved at ``ts``); samples
+            after the end of a flight are left out.
+        title: the figure's title.
+        path: where to save the figure (the suffix picks the format, e.g. ``.png``); ``None``:
+            not saved.
+
+    Returns:
+        matplotlib.figure.Figure: the figure (lengths in l, times in l / V0).
+
+    Raises:
+        ImportError: matplotlib (the ``plot`` extra) is not installed.
+
+    Example:
+        >>> from jaxboom.plotting import plot_flights
+        >>> traj = jb.simulate_fast(jb.Params.paper(), jb.State.paper(), 1000.0, ts=jnp.linspace(0.0, 1000.0, 501))
+        >>> fig = plot_flights({"averaged": traj}, title="the paper's boomerang to tau = 1000")
+        >>> len(fig.axes)   # 3-D path, ground track, u, Omega3, phi and sigma (a twin axis)
+        6
     """
-    import matplotlib
-
-    if matplotlib.get_backend().lower() not in ("agg", "module://matplotlib_inline.backend_inline"):
-        matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig = plt.figure(figsize=(15, 8.5), layout="constrained")
+    fig = new_figure(figsize=(15, 8.5), layout="constrained")
     gs = fig.add_gridspec(2, 4)
     ax3 = fig.add_subplot(gs[:, :2], projection="3d")
     axg = fig.add_subplot(gs[0, 2])
@@ -92,14 +110,31 @@ def plot_body_flights(flights, *, title: str | None = None, path=None, catch_hei
 
     ``flights``: a mapping label -> Flight (unbatched). The thrower is the star at the origin;
     the dotted circle in the top view has a 2 m radius. Returns the matplotlib ``Figure``.
+
+    Args:
+        flights: label -> :class:`~jaxboom.Flight` (unbatched), saved at ``t``.
+        title: the figure's title.
+        path: where to save the figure (the suffix picks the format); ``None``: not saved.
+        catch_height: m, drawn as a line in the side view.
+
+    Returns:
+        matplotlib.figure.Figure: top view (m), height against time, speed (m/s) and spin
+        (rev/s) against time.
+
+    Raises:
+        ImportError: matplotlib (the ``plot`` extra) is not installed.
+
+    Example:
+        >>> from jaxboom.plotting import plot_body_flights
+        >>> b = jb.Boomerang.from_blades(n_blades=3, length=0.25, chord=0.05, mass=0.09, tip_mass=0.005)
+        >>> model = jb.models.BladeElement(b, inflow="none", n_elements=4)   # cheap, for the example
+        >>> flight = jb.fly(model, jb.Throw(speed=24.0, spin=11.0, layover=20.0), 0.3, ts=np.linspace(0.0, 0.3, 4))
+        >>> fig = plot_body_flights({"tri": flight})
+        >>> len(fig.axes)
+        3
     """
-    import matplotlib
-
-    if matplotlib.get_backend().lower() not in ("agg", "pdf", "svg") and path is not None:
-        matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(1, 3, figsize=(15, 4.8), layout="constrained")
+    fig = new_figure(figsize=(15, 4.8), layout="constrained")
+    ax = fig.subplots(1, 3)
     th = np.linspace(0, 2 * np.pi, 100)
     ax[0].plot(2 * np.cos(th), 2 * np.sin(th), ":", color="grey", lw=1)
     ax[0].plot([0], [0], "k*", ms=12, label="thrower")
@@ -135,3 +170,46 @@ def plot_body_flights(flights, *, title: str | None = None, path=None, catch_hei
     if path is not None:
         fig.savefig(path, dpi=110)
     return fig
+
+
+def new_figure(**kwargs):
+    """A matplotlib ``Figure`` that no pyplot state holds: no backend switch, no global figure list.
+
+    Args:
+        **kwargs: passed to ``matplotlib.figure.Figure`` (``figsize``, ``layout``, ...).
+
+    Returns:
+        ``matplotlib.figure.Figure``; save it with ``fig.savefig(path)``.
+
+    Raises:
+        ImportError: matplotlib is not installed (it is the ``plot`` extra:
+            ``pip install 'jaxboom[plot]'``).
+
+    Example:
+        >>> from jaxboom.plotting import new_figure
+        >>> fig = new_figure(figsize=(4, 3))
+        >>> ax = fig.subplots()
+        >>> fig.get_size_inches().tolist()
+        [4.0, 3.0]
+    """
+    try:
+        from matplotlib.figure import Figure
+    except ImportError as e:  # pragma: no cover - exercised with matplotlib absent
+        raise ImportError("jaxboom figures need matplotlib: pip install 'jaxboom[plot]'") from e
+    return Figure(**kwargs)
+
+
+def have_matplotlib() -> bool:
+    """Whether figures can be drawn (matplotlib, the ``plot`` extra, is importable).
+
+    Returns:
+        bool: True when ``import matplotlib`` would succeed (nothing is imported here).
+
+    Example:
+        >>> from jaxboom.plotting import have_matplotlib
+        >>> have_matplotlib()   # the dev extra installs matplotlib
+        True
+    """
+    import importlib.util
+
+    return importlib.util.find_spec("matplotlib") is not None

@@ -10,6 +10,7 @@ import pytest
 
 import jaxboom as jb
 from jaxboom import Status, simulate_fast
+from jaxboom._compat import enable_x64
 from jaxboom._engine import _layout as L
 from jaxboom.models import Averaged, Blade, BoundedLaw, LoadsModel, Printed, Strip, TabulatedPolar
 
@@ -198,7 +199,7 @@ def test_eager_calls_reuse_the_compilation():
 
 
 def test_float32_follows_the_input_dtype():
-    with jax.enable_x64(False):
+    with enable_x64(False):
         p = jb.Params(**{f: jnp.float32(getattr(P, f)) for f in jb.Params.fields()})
         s = jb.State(**{f: jnp.asarray(getattr(S, f), jnp.float32) for f in jb.State.fields()})
         tr = simulate_fast(p, s, 300.0, rtol=1e-5, atol=1e-6)

@@ -121,9 +121,9 @@ def test_synthetic_observations_are_tighter_than_the_fit():
 @pytest.mark.parametrize(
     ("kwargs", "match"),
     [
-        (dict(fit=("cx0", "nope")), r"fields must be distinct names"),
-        (dict(fit=("cx0", "cx0")), r"fields must be distinct names"),
-        (dict(fit=()), r"fields must be distinct names"),
+        (dict(fields=("cx0", "nope")), r"fields must be distinct names"),
+        (dict(fields=("cx0", "cx0")), r"fields must be distinct names"),
+        (dict(fields=()), r"fields must be distinct names"),
         (dict(optimizer="newton"), r"optimizer must be one of"),
         (dict(sigma=0.0), r"sigma must be positive"),
     ],

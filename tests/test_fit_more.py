@@ -25,6 +25,16 @@ def test_adam_decreases_the_loss():
     assert len(r.loss_history) == int(r.n_steps) == 25
 
 
+def test_adam_honours_its_stopping_rule():
+    """Regression: Adam accepted ftol and ignored it (it ran to max_iter whatever ftol said)."""
+    observed = jb.synthetic_observations(P, S, TS[:40], noise=0.1, seed=7)
+    r = jb.fit(P.replace(cx0=0.011, cx1=3.6, cy1=5.3), S, TS[:40], observed, optimizer="adam", max_iter=25, ftol=0.3)
+    h = r.loss_history
+    assert int(r.n_steps) < 25 and bool(r.converged), (r.message, h)
+    assert abs(h[-2] - h[-1]) <= 0.3 * h[-1]  # it stopped at the first step that met the rule
+    assert np.all(np.abs(np.diff(h[:-1])) > 0.3 * h[1:-1])
+
+
 @pytest.mark.slow
 def test_two_flights_share_the_coefficients():
     s2 = jb.State.paper().replace(Omega3=1.7)
@@ -82,5 +92,6 @@ def test_cli_fit(tmp_path, capsys):
     assert (tmp_path / "fit.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     cy1 = float(next(line.split()[1] for line in out.splitlines() if line.strip().startswith("cy1 ")))
     assert abs(cy1 - 5.0) < 0.01
-    with pytest.raises(ValueError, match="fields must be distinct names"):
+    with pytest.raises(SystemExit, match="fields must be distinct names") as exc:  # exit 2, one line (issue 14)
         main(["fit", str(path), "--fit", "cx0,bogus", "--out", str(tmp_path)])
+    assert exc.value.code == 2

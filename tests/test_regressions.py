@@ -75,6 +75,6 @@ def test_fit_with_a_model_holding_arrays():
     model = jb.models.Strip(law=law, n_span=2, n_gamma=8)
     ts = np.linspace(0.0, 100.0, 21)[1:]
     obs = np.asarray(jb.simulate_fast(P, S, 100.0, ts=ts, model=model, rtol=1e-10, atol=1e-12).position)
-    res = jb.fit(P.replace(beta=0.03), S, ts, obs, fit=("beta",), model=model, sigma=1e-3)
+    res = jb.fit(P.replace(beta=0.03), S, ts, obs, fields=("beta",), model=model, sigma=1e-3)
     assert bool(res.converged), res.message
     assert abs(float(res.params.beta) - float(P.beta)) < 1e-5

@@ -216,6 +216,17 @@ def test_sampling_is_reproducible_and_per_field():
     assert abs(np.median(np.log10(loguni["params.mu"])) + 1.0) < 0.05
 
 
+def test_adding_a_field_changes_no_other_draw():
+    """Regression: streams were keyed by field position, so a new field shifted every later draw."""
+    base = {"n": 64, "t1": 1.0, "params": {"cy1": {"dist": "normal", "mean": 5.0, "std": 0.1}}}
+    base["state"] = {"theta": {"dist": "uniform", "low": 0.3, "high": 0.7}}
+    more = {**base, "params": {"cx0": {"dist": "normal", "mean": 0.01, "std": 1e-4}, **base["params"]}}
+    a, b = sample_inputs(validate_spec(base)), sample_inputs(validate_spec(more))
+    for k in ("params.cy1", "state.theta"):
+        np.testing.assert_array_equal(a[k], b[k])
+    assert not np.array_equal(b["params.cx0"], a["params.cy1"])
+
+
 @pytest.mark.parametrize(
     ("patch", "match"),
     [

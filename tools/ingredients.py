@@ -12,13 +12,13 @@ import time
 from pathlib import Path
 
 import equinox as eqx
-import jax
 import jax.numpy as jnp
 import numpy as np
 
 
 def main():
     import jaxboom as jb
+    from jaxboom._compat import enable_x64
     from jaxboom.models import BladeElement
 
     case = jb.load_case("smartboomerang_4w")
@@ -71,7 +71,7 @@ def main():
     }
     ts = np.linspace(0.0, case.t_max, int(case.t_max * 100) + 1)
     rows = {}
-    with jax.enable_x64(True):
+    with enable_x64(True):
         for name, (model, throw) in runs.items():
             t0 = time.time()
             f = jb.fly(model, throw, case.t_max, ts=ts, rtol=1e-7, atol=1e-7)

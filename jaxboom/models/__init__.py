@@ -82,7 +82,7 @@ def get_rhs(model: str | Callable) -> Callable:
         return model
     try:
         return MODELS[model]
-    except KeyError:
+    except (KeyError, TypeError):  # TypeError: an unhashable model, e.g. a list
         raise ValueError(f"unknown model {model!r}; choose one of {sorted(MODELS)} or pass a callable rhs") from None
 
 

@@ -24,11 +24,43 @@ __all__ = ["LoadsModel"]
 
 
 class LoadsModel(eqx.Module):
-    """Base class: a right-hand side ``(t, state, params) -> State`` made of ``loads`` + the rigid body."""
+    """Base class: a right-hand side ``(t, state, params) -> State`` made of ``loads`` + the rigid body.
+
+    Calling an instance evaluates ``loads`` at the state and passes them to
+    :func:`jaxboom.rigid_body_rhs`: d state / d tau. Both integrators (``simulate`` and the
+    fused engine of ``simulate_fast``) take any instance as ``model=``.
+
+    Attributes:
+        needs_gamma: class-level flag: ``loads`` takes the blade angle ``gamma`` as a seventh
+            argument, and the state must carry it (:class:`Blade`).
+
+    Example:
+        >>> class Vacuum(jb.models.LoadsModel):   # a model is its loads
+        ...     def loads(self, params, u, phi, omega1, omega2, Omega3):
+        ...         zero = 0.0 * u
+        ...         return jb.Loads(zero, zero, zero, zero, zero, zero)
+        >>> d = Vacuum()(0.0, jb.State.paper(), jb.Params.paper())
+        >>> print(d.position)   # straight on at u = 1
+        [0. 1. 0.]
+    """
 
     needs_gamma: ClassVar[bool] = False
 
     def loads(self, params: Params, u, phi, omega1, omega2, Omega3, *gamma) -> Loads:  # pragma: no cover
+        """The summed aerodynamic loads in the semi-body frame (override this).
+
+        Args:
+            params: the :class:`~jaxboom.Params`.
+            u: speed V / V0.
+            phi: angle of the velocity out of O eta, rad.
+            omega1: transverse angular velocity (units of V0 / l).
+            omega2: transverse angular velocity (units of V0 / l).
+            Omega3: spin (units of V0 / l).
+            *gamma: the blade angle, rad, when ``needs_gamma``.
+
+        Returns:
+            Loads: forces in m V0^2 / l, moments in m V0^2; broadcast over the inputs.
+        """
         raise NotImplementedError
 
     def __call__(self, t, state: State, params: Params) -> State:

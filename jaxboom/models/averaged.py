@@ -53,7 +53,25 @@ def span_integrals(eps, e):
 def loads(
     params: Params, u: ArrayLike, phi: ArrayLike, omega1: ArrayLike, omega2: ArrayLike, Omega3: ArrayLike
 ) -> Loads:
-    """Gamma-averaged loads of the 4 wings (closed form above), dimensionless as in :class:`Loads`."""
+    """Gamma-averaged loads of the 4 wings (closed form above), dimensionless as in :class:`Loads`.
+
+    Args:
+        params: the :class:`~jaxboom.Params`.
+        u: speed V / V0.
+        phi: angle of the velocity out of O eta, rad.
+        omega1: transverse angular velocity omega_xi l / V0.
+        omega2: transverse angular velocity omega_eta l / V0.
+        Omega3: spin Omega l / V0.
+
+    Returns:
+        Loads: forces in m V0^2 / l, moments in m V0^2, broadcast over the inputs.
+
+    Example:
+        >>> p, s = jb.Params.paper(), jb.State.paper()
+        >>> L = jb.models.averaged.loads(p, s.u, s.phi, s.omega1, s.omega2, s.Omega3)
+        >>> round(float(L.f_zeta), 6)   # mu cy1 beta (E1 u^2 + 2 E3/3 Omega3^2)
+        0.015844
+    """
     p = params
     E1, E2, E3, E4, E4e = span_integrals(p.eps, p.e)
     a = 2 * p.cx1 - p.cy1
@@ -93,6 +111,19 @@ class Averaged(LoadsModel):
 
     The gamma-average of N wings is exactly N times the average of one wing, so the closed
     form scales by N / 4; this is exact within the gamma-averaged strip theory for every N.
+    ``model="averaged"`` is ``Averaged()``. Valid without reverse flow, Omega3 (1 - eps) > u.
+
+    Attributes:
+        n_wings: N, the number of wings (an int >= 3; static).
+
+    Raises:
+        ValueError: ``n_wings`` not an integer >= 3.
+
+    Example:
+        >>> p, s = jb.Params.paper(), jb.State.paper()
+        >>> L = jb.models.Averaged(n_wings=3).loads(p, s.u, s.phi, s.omega1, s.omega2, s.Omega3)
+        >>> round(float(L.f_zeta), 6)   # 3/4 of the four-wing lift
+        0.011883
     """
 
     n_wings: int = eqx.field(static=True, default=4)
@@ -102,6 +133,7 @@ class Averaged(LoadsModel):
             raise ValueError(f"n_wings must be an integer >= 3, got {self.n_wings!r}")
 
     def loads(self, params: Params, u, phi, omega1, omega2, Omega3) -> Loads:
+        """N / 4 times the four-wing closed form :func:`loads` (same arguments and units)."""
         L = loads(params, u, phi, omega1, omega2, Omega3)
         if self.n_wings == 4:
             return L

@@ -46,6 +46,7 @@ import jax.numpy as jnp
 
 from .._body import BodyState, air_velocity_body, body_rates
 from .._boomerang import Boomerang
+from .._checks import check_field
 
 __all__ = ["BladeElement", "INFLOWS", "TIP_LOSSES"]
 
@@ -59,6 +60,35 @@ class BladeElement(eqx.Module):
     ``rho`` (kg/m^3) and ``g`` (m/s^2) are the air and gravity; the static fields select the
     ingredients and the quadrature (``n_elements`` points per blade; ``"gauss"`` or
     ``"trapezoid"``, which then has ``n_elements`` intervals).
+
+    Fly it with :func:`jaxboom.fly` (not ``simulate``: the state is the full rigid body in SI
+    units, :class:`jaxboom.BodyState`), or aim it with :func:`jaxboom.aim`.
+
+    Attributes:
+        boomerang: the :class:`~jaxboom.Boomerang` (geometry, mass properties, polar).
+        rho: air density, kg/m^3.
+        g: gravity, m/s^2.
+        kx: fore-and-aft gradient of the induced velocity (``"momentum"``, ``"source"``).
+        inflow: ``"momentum"`` (default), ``"source"`` or ``"none"`` (static).
+        tip_loss: ``"none"`` (default), ``"all"`` or ``"in_plane"`` (static).
+        pitching_moment: include the section moment cm (static).
+        n_elements: quadrature points per blade, >= 2 (static).
+        quadrature: ``"gauss"`` or ``"trapezoid"`` (static).
+        inflow_iterations: Newton and secant steps of the inflow solve, >= 1 (static).
+
+    Raises:
+        ValueError: an unknown ``inflow``, ``tip_loss`` or ``quadrature``, or an order out of
+            range.
+
+    Example:
+        >>> b = jb.Boomerang.from_blades(n_blades=3, length=0.25, chord=0.05, mass=0.09, tip_mass=0.005)
+        >>> model = jb.models.BladeElement(b)   # momentum inflow, 12 Gauss points per blade
+        >>> vb, w = jnp.array([24.0, 0.0, 0.0]), jnp.array([0.0, 0.0, 2 * jnp.pi * 11.0])   # m/s, rad/s
+        >>> F, M, v = jax.jit(lambda vb, w: model.loads(vb, w))(vb, w)
+        >>> print(jnp.stack(F).round(2))   # N, body axes: the thrust along z
+        [-0.16  0.06  2.25]
+        >>> round(float(v), 3)   # m/s, the mean induced velocity
+        0.194
     """
 
     boomerang: Boomerang
@@ -83,6 +113,11 @@ class BladeElement(eqx.Module):
             raise ValueError(f"BladeElement.n_elements must be an integer >= 2, got {self.n_elements!r}")
         if not (isinstance(self.inflow_iterations, int) and self.inflow_iterations >= 1):
             raise ValueError(f"BladeElement.inflow_iterations must be an integer >= 1, got {self.inflow_iterations!r}")
+        if not isinstance(self.boomerang, Boomerang):
+            raise TypeError(f"BladeElement.boomerang must be a jaxboom.Boomerang, got {type(self.boomerang).__name__}")
+        check_field("BladeElement", "rho", self.rho, lo=0.0, lo_open=False)  # 0: vacuum
+        check_field("BladeElement", "g", self.g, lo=0.0, lo_open=False)
+        check_field("BladeElement", "kx", self.kx)
 
     # -- loads -------------------------------------------------------------------------------
 
@@ -180,7 +215,16 @@ class BladeElement(eqx.Module):
         return v, F, M
 
     def inflow_velocity(self, vb, w, el=None):
-        """The mean induced velocity v (m/s; positive with a positive thrust), see :meth:`_solve_inflow`."""
+        """The mean induced velocity v (m/s; positive with a positive thrust), see :meth:`_solve_inflow`.
+
+        Args:
+            vb: the body's velocity relative to the air, body axes, m/s (3-tuple or trailing axis 3).
+            w: the body angular velocity, rad/s, body axes.
+            el: the blade elements (default: ``boomerang.elements(n_elements, quadrature)``).
+
+        Returns:
+            Array: v, m/s, of the shape of the components.
+        """
         el = self.boomerang.elements(self.n_elements, self.quadrature) if el is None else el
         return self._solve_inflow(el, _tuple3(vb), _tuple3(w))[0]
 
@@ -189,6 +233,14 @@ class BladeElement(eqx.Module):
 
         ``vb``: the body's velocity relative to the air in body axes, ``w``: the body angular
         velocity; each a 3-tuple of arrays of one shape (or arrays with a trailing axis 3).
+
+        Args:
+            vb: m/s, body axes.
+            w: rad/s, body axes.
+
+        Returns:
+            tuple: ``(force, moment, v)``: 3-tuples of arrays (N; N m) and the inflow (m/s; 0
+            with ``inflow="none"``).
         """
         vb, w = _tuple3(vb), _tuple3(w)
         el = self.boomerang.elements(self.n_elements, self.quadrature)
@@ -201,14 +253,35 @@ class BladeElement(eqx.Module):
     # -- rigid body ----------------------------------------------------------------------------
 
     def rates(self, q, v, w, wind):
-        """(acceleration (world), dq/dt, d omega/dt) on components (the engine's rows)."""
+        """(acceleration (world), dq/dt, d omega/dt) on components (the engine's rows).
+
+        Args:
+            q: the attitude quaternion, a 4-tuple of arrays (body -> world).
+            v: the velocity, m/s, world axes (3-tuple).
+            w: the angular velocity, rad/s, body axes (3-tuple).
+            wind: the wind, m/s, world axes (3-tuple).
+
+        Returns:
+            tuple: the acceleration (m/s^2, world), dq/dt and d omega/dt (rad/s^2, body), as
+            tuples of arrays.
+        """
         vb = air_velocity_body(q, v, wind)
         F, M, _ = self.loads(vb, w)
         b = self.boomerang
         return body_rates(b.mass, b.inertia, self.g, q, v, w, F, M)
 
     def __call__(self, t, state: BodyState, wind=(0.0, 0.0, 0.0)) -> BodyState:
-        """d state / dt of a :class:`BodyState` (unbatched or with leading axes)."""
+        """d state / dt of a :class:`BodyState` (unbatched or with leading axes).
+
+        Args:
+            t: time, s (unused: the model is autonomous).
+            state: the :class:`~jaxboom.BodyState`.
+            wind: steady wind, m/s, world axes.
+
+        Returns:
+            BodyState: the time derivative (``position`` holds the velocity, ``velocity`` the
+            acceleration, ``q`` dq/dt, ``omega`` d omega/dt).
+        """
         sp = lambda a: tuple(a[..., i] for i in range(a.shape[-1]))
         wind = jnp.asarray(wind, jnp.result_type(state.velocity))
         acc, dq, dw = self.rates(
@@ -222,6 +295,13 @@ class BladeElement(eqx.Module):
         """Aerodynamic power (W) in still air: sum of dF . u over the elements plus M_sec . omega.
 
         Equals F . v_b + M . omega (the loads' power on the rigid body), computed that way.
+
+        Args:
+            vb: the body's velocity relative to the air, m/s, body axes.
+            w: the angular velocity, rad/s, body axes.
+
+        Returns:
+            Array: the power, W (negative: the air takes energy from the boomerang).
         """
         vb, w = _tuple3(vb), _tuple3(w)
         F, M, _ = self.loads(vb, w)

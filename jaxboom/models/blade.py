@@ -34,7 +34,27 @@ __all__ = ["Blade", "loads", "rhs"]
 
 
 class Blade(LoadsModel):
-    """Unaveraged model; an instance is a right-hand side ``(t, state, params)`` needing ``state.gamma``."""
+    """Unaveraged model; an instance is a right-hand side ``(t, state, params)`` needing ``state.gamma``.
+
+    The instantaneous strip-theory loads of the N wings at the blade angle gamma (integrated
+    as dgamma/dtau = Omega3 - omega3), with no averaging over gamma; the loads then vary at N
+    times the spin. ``model="blade"`` is ``Blade()``; ``simulate`` starts gamma at 0.
+
+    Attributes:
+        law: the coefficient law.
+        n_wings: N (>= 3; static).
+        n_span: quadrature points along the span (static).
+        needs_gamma: True.
+
+    Raises:
+        ValueError: an order out of range; on call, a state without ``gamma``.
+
+    Example:
+        >>> p, s = jb.Params.paper(), jb.State.paper()
+        >>> L = jb.models.Blade().loads(p, s.u, s.phi, s.omega1, s.omega2, s.Omega3, 0.0)
+        >>> round(float(L.f_zeta), 6)
+        0.015844
+    """
 
     law: CoefficientLaw = PaperLaw()
     n_wings: int = eqx.field(static=True, default=4)

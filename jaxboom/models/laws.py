@@ -37,26 +37,67 @@ class CoefficientLaw(eqx.Module):
     velocity (v2 along the chord line, v3 normal to the disc); its default forms
     alpha = beta - atan2(v3, v2) and calls the law. A law that is a function of sin(alpha) and
     cos(alpha) may override it to avoid the trigonometry (see :class:`BoundedLaw`).
+
+    Subclass it (an equinox Module) for a law of your own; its leaves may be arrays, which
+    ``jax.grad`` and :func:`jaxboom.fit` can then reach.
+
+    Example:
+        >>> class StallFree(jb.models.CoefficientLaw):   # cx = cx0, cy = cy1 sin(alpha)
+        ...     def __call__(self, alpha, params):
+        ...         return params.cx0 + 0.0 * alpha, params.cy1 * jnp.sin(alpha)
+        >>> model = jb.models.Strip(law=StallFree(), n_wings=3)
+        >>> p, s = jb.Params.paper(), jb.State.paper()
+        >>> round(float(model.loads(p, s.u, s.phi, s.omega1, s.omega2, s.Omega3).f_zeta), 4)
+        0.0119
     """
 
     def __call__(self, alpha, params):  # pragma: no cover - abstract
         raise NotImplementedError
 
     def from_velocity(self, v2, v3, vabs, params):
-        """(cx, cy) of an element whose air velocity is (v2, v3), |v| = vabs."""
+        """(cx, cy) of an element whose air velocity is (v2, v3), |v| = vabs.
+
+        Args:
+            v2: the element's air velocity along the chord line.
+            v3: the element's air velocity normal to the disc.
+            vabs: |v|.
+            params: the :class:`~jaxboom.Params` (``beta`` sets the angle of attack).
+
+        Returns:
+            tuple: (cx, cy) at alpha = beta - atan2(v3, v2).
+        """
         del vabs
         return self(params.beta - jnp.arctan2(v3, v2), params)
 
 
 class PaperLaw(CoefficientLaw):
-    """cx = cx0 + cx1 alpha^2, cy = cy1 alpha."""
+    """cx = cx0 + cx1 alpha^2, cy = cy1 alpha.
+
+    The paper's law, the default of :class:`Strip` and :class:`Blade`: valid at small angles
+    of attack only.
+
+    Example:
+        >>> cx, cy = jb.models.PaperLaw()(0.1, jb.Params.paper())   # alpha = 0.1 rad
+        >>> round(float(cx), 6), round(float(cy), 6)
+        (0.05, 0.5)
+    """
 
     def __call__(self, alpha, params):
         return params.cx0 + params.cx1 * alpha * alpha, params.cy1 * alpha
 
 
 class BoundedLaw(CoefficientLaw):
-    """cx = cx0 + cx1 sin^2 alpha, cy = cy1 sin alpha cos alpha (valid at all angles)."""
+    """cx = cx0 + cx1 sin^2 alpha, cy = cy1 sin alpha cos alpha (valid at all angles).
+
+    It agrees with :class:`PaperLaw` to second order at small alpha and stays bounded in
+    reverse flow (|alpha| > 90 deg), where the retreating blade tips of real throws are: the
+    presets fly with it.
+
+    Example:
+        >>> cx, cy = jb.models.BoundedLaw()(0.1, jb.Params.paper())
+        >>> round(float(cx), 6), round(float(cy), 6)
+        (0.049867, 0.496673)
+    """
 
     def __call__(self, alpha, params):
         s, c = jnp.sin(alpha), jnp.cos(alpha)
@@ -109,6 +150,25 @@ class TabulatedPolar(CoefficientLaw):
     ``periodic=True`` requires alpha[0] = -pi and alpha[-1] = pi with equal end values; angles
     are wrapped into [-pi, pi). Otherwise angles outside the table are clamped to its ends.
     ``cx`` and ``cy`` are array leaves: differentiate with respect to them for fitting.
+    Between the points it is a cubic Hermite (Catmull-Rom) interpolant, smooth in alpha.
+
+    Args:
+        alpha: angles of attack, rad, strictly increasing, at least 4.
+        cx: drag coefficients at ``alpha``.
+        cy: lift coefficients at ``alpha``.
+        periodic: wrap angles into [-pi, pi) (the table must run from -pi to pi).
+
+    Raises:
+        ValueError: tables of different lengths or fewer than 4 points, not finite, angles not
+            strictly increasing, or a periodic table without matching ends (traced tables are
+            not checked).
+
+    Example:
+        >>> a = jnp.linspace(-0.5, 0.5, 5)
+        >>> law = jb.models.TabulatedPolar(a, 0.01 + 4 * a**2, 5 * a)
+        >>> cx, cy = law(0.25, jb.Params.paper())   # a table point
+        >>> round(float(cx), 6), round(float(cy), 6)
+        (0.26, 1.25)
     """
 
     alpha: Float[Array, " n"]
@@ -138,7 +198,21 @@ class TabulatedPolar(CoefficientLaw):
 
     @classmethod
     def from_law(cls, law: CoefficientLaw, params, n: int = 73) -> TabulatedPolar:
-        """Tabulate another law over [-pi, pi] (periodic), e.g. to start a fit from it."""
+        """Tabulate another law over [-pi, pi] (periodic), e.g. to start a fit from it.
+
+        Args:
+            law: the law to tabulate.
+            params: the :class:`~jaxboom.Params` it is evaluated with.
+            n: number of table points (the last repeats the first).
+
+        Returns:
+            TabulatedPolar: periodic, on ``n`` equally spaced angles.
+
+        Example:
+            >>> tab = jb.models.TabulatedPolar.from_law(jb.models.PaperLaw(), jb.Params.paper(), n=9)
+            >>> tab.alpha.shape
+            (9,)
+        """
         a = jnp.linspace(-math.pi, math.pi, n)
         cx, cy = law(a, params)
         cx = cx.at[-1].set(cx[0])

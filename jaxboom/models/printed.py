@@ -96,6 +96,16 @@ class Printed(eqx.Module):
     The print is a complete set of equations of its own (with the paper's second-order
     kinematics), so it does not go through the rigid-body core; both integrators call
     :func:`rhs` unchanged.
+
+    It lacks the spin-drag torque of the wings in dOmega3/dtau (``docs/model.md``), so it
+    loses spin about 5 times slower than the corrected model at the paper's launch.
+
+    Example:
+        >>> p, s = jb.Params.paper(), jb.State.paper()
+        >>> printed = jb.models.Printed()(0.0, s, p)
+        >>> corrected = jb.models.Averaged()(0.0, s, p)
+        >>> round(float(printed.Omega3), 7), round(float(corrected.Omega3), 7)   # dOmega3/dtau
+        (-0.0002237, -0.0010494)
     """
 
     def __call__(self, t, state: State, params: Params) -> State:

@@ -45,7 +45,32 @@ def _check_orders(n_wings, n_span, n_gamma=None):
 
 
 class Strip(LoadsModel):
-    """Strip-theory model with quadrature; an instance is a right-hand side ``(t, state, params)``."""
+    """Strip-theory model with quadrature; an instance is a right-hand side ``(t, state, params)``.
+
+    The loads of N identical, equally spaced wings by Gauss-Legendre quadrature over the span
+    (``n_span`` points on x1 in [1 - eps, 1]) and the midpoint rule over the blade angle
+    (``n_gamma`` points), with the exact angle of attack and |V_ef| of each element: no
+    small-angle expansion, so it holds where the closed form does not (with
+    :class:`BoundedLaw`, in the reverse flow of the retreating blades). ``model="strip"`` is
+    ``Strip()``.
+
+    Attributes:
+        law: the coefficient law (:class:`PaperLaw`, :class:`BoundedLaw`, :class:`TabulatedPolar`).
+        n_wings: N (>= 3; static).
+        n_span: quadrature points along the span (>= 1; static).
+        n_gamma: points over the blade angle (>= 4; static).
+
+    Raises:
+        ValueError: an order out of range.
+
+    Example:
+        >>> p, s = jb.Params.paper(), jb.State.paper()
+        >>> L = jb.models.Strip().loads(p, s.u, s.phi, s.omega1, s.omega2, s.Omega3)
+        >>> round(float(L.f_zeta), 6)   # the closed form's value at this state
+        0.015844
+        >>> jb.models.Strip(law=jb.models.BoundedLaw(), n_wings=3)   # the presets' model
+        Strip(law=BoundedLaw(), n_wings=3)
+    """
 
     law: CoefficientLaw = PaperLaw()
     n_wings: int = eqx.field(static=True, default=4)

@@ -1,0 +1,86 @@
+"""float32, JAX's default dtype (issue 14): every entry point runs in it, with defaults that make sense.
+
+Each test flies inside ``enable_x64(False)`` (the suite itself runs in float64) and compares with
+the same call in float64. The measured accuracy is in docs/float32.md
+(``tools/float32_accuracy.py``); the bounds here are a few times the measured errors, far below
+what a wrong dtype path (a float32 tolerance of 1e-8, a float64 constant leaking in) gives.
+"""
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+import jaxboom as jb
+from jaxboom._compat import enable_x64
+
+jax.config.update("jax_enable_x64", True)
+
+P, S = jb.Params.paper(), jb.State.paper()
+
+
+def _both(fn):
+    with enable_x64(True):
+        r64 = fn()
+    with enable_x64(False):
+        r32 = fn()
+    return r64, r32
+
+
+def _rel(a, b):
+    a, b = np.asarray(a, np.float64), np.asarray(b, np.float64)
+    return np.linalg.norm(a - b, axis=-1) / np.linalg.norm(b, axis=-1)
+
+
+def test_fused_paper_flight_in_float32():
+    r64, r32 = _both(lambda: jb.simulate_fast(P, S, 1000.0))
+    assert r32.final.position.dtype == jnp.float32 and r64.final.position.dtype == jnp.float64
+    assert int(r32.status) == int(jb.Status.COMPLETED), r32.messages()
+    assert _rel(r32.final.position, r64.final.position) < 2e-5
+
+
+def test_diffrax_paper_flight_in_float32():
+    r64, r32 = _both(lambda: jb.simulate(P, S, 1000.0))
+    assert r32.final.position.dtype == jnp.float32
+    assert int(r32.status) == int(jb.Status.COMPLETED), r32.messages()
+    assert _rel(r32.final.position, r64.final.position) < 2e-5
+
+
+def test_batch_in_float32():
+    p = P.replace(cy1=jnp.linspace(4.5, 5.5, 16), mu=jnp.linspace(0.09, 0.11, 16))
+    r64, r32 = _both(lambda: jb.simulate_batch(p, S, 500.0))
+    assert r32.final.position.dtype == np.float32
+    assert np.all(np.asarray(r32.status) == int(jb.Status.COMPLETED))
+    assert np.max(_rel(r32.final.position, r64.final.position)) < 2e-5
+
+
+def test_fit_in_float32():
+    ts = np.linspace(0.0, 1000.0, 50)[1:]
+    with enable_x64(False):
+        obs = jb.synthetic_observations(P, S, ts, noise=0.05, seed=3)
+        r = jb.fit(P.replace(cy1=4.7), S, ts, obs, fields=("cy1",))
+    assert bool(r.converged), r.message
+    assert abs(float(r.params.cy1) - 5.0) < 3 * float(r.stderr["cy1"])
+    assert np.isfinite(float(r.stderr["cy1"])) and float(r.stderr["cy1"]) > 0
+
+
+def test_sweep_in_float32(tmp_path):
+    spec = {"n": 8, "t1": 300.0, "seed": 1, "state": {"Omega3": {"dist": "uniform", "low": 1.4, "high": 1.6}}}
+    t64 = jb.sweep(spec, tmp_path / "s64", progress=False)
+    t32 = jb.sweep(spec | {"x64": False}, tmp_path / "s32", progress=False)
+    assert np.array_equal(t64["status"], t32["status"])
+    for k in ("X1_final", "Y1_final", "Z1_final", "max_height", "far_distance"):
+        np.testing.assert_allclose(t32[k], t64[k], rtol=1e-4, atol=1e-3)
+
+
+@pytest.mark.slow
+def test_body_preset_in_float32():
+    case = jb.load_case("vee")
+    ts = np.linspace(0.0, case.t_max, int(case.t_max * 100) + 1)
+    f64, f32 = _both(lambda: jb.fly(case.model, case.throw, case.t_max, ts=ts))
+    assert f32.position.dtype == jnp.float32
+    s64, s32 = jb.summarize(f64), jb.summarize(f32)
+    assert s32["status"] == s64["status"] == "GROUND"
+    assert abs(s32["catch_m"] - s64["catch_m"]) < 0.02
+    assert abs(s32["t_catch_s"] - s64["t_catch_s"]) < 0.01
+    assert abs(s32["far_m"] - s64["far_m"]) < 0.02
