@@ -26,6 +26,9 @@ nav:
       - Fitting: fitting.md
       - Blade-element model: blade_element.md
       - Aim and design: aim_and_design.md
+      - API conventions: api_conventions.md
+      - float32: float32.md
+      - Bad input: bad_input.md
 
 markdown_extensions:
   - admonition

@@ -251,6 +251,8 @@ class Boomerang(eqx.Module):
         n = check_count("Boomerang", "n_blades", n_blades, lo=1)
         rad = math.pi / 180
         if azimuth is None:
+            if folding_angle is not None:
+                check_field("Boomerang", "folding_angle", folding_angle)
             fold = 360.0 / n if folding_angle is None else folding_angle
             azimuth = np.arange(n) * np.asarray(fold, float)
         f = lambda v, name: _blades(v, n, name)

@@ -12,7 +12,6 @@ __all__ = [
     "check_scalar",
     "check_count",
     "check_path",
-    "check_choice",
     "real_array",
 ]
 
@@ -83,12 +82,6 @@ def check_path(owner: str, name: str, value):
 
     if not isinstance(value, (str, os.PathLike)):
         raise TypeError(f"{owner}: {name} must be a path (str or os.PathLike), got {type(value).__name__}")
-
-
-def check_choice(owner: str, name: str, value, choices) -> None:
-    """``ValueError`` naming ``name`` and the choices unless ``value`` is one of them (unhashables too)."""
-    if not isinstance(value, str) or value not in choices:
-        raise ValueError(f"{owner}: {name} must be one of {sorted(choices)}, got {value!r}")
 
 
 def real_array(owner: str, name: str, value) -> np.ndarray:

@@ -760,6 +760,9 @@ def _options(who: str, args: dict) -> _FitOptions:
     """The :class:`_FitOptions` of a :func:`fit`/:func:`fit_batch` call (its ``locals()``)."""
     fields = args["fields"]
     if args["fit"] is not None:
+        given_fields = not (isinstance(fields, (tuple, list)) and tuple(fields) == ("cx0", "cx1", "cy1"))
+        if given_fields:  # fields= differs from its default: both were given
+            raise ValueError(f"{who}: give the fitted fields as fields= only (fit= is its deprecated old name)")
         warnings.warn(
             f"{who}(fit=...) is deprecated: the argument is now called fields= (fit= shadowed the function)",
             DeprecationWarning,

@@ -249,7 +249,11 @@ def fly(
         layout="body",
     )
     wind_a = jnp.zeros(3) if wind is None else jnp.asarray(wind, float)
-    res = solve_body(model, state0, 0.0, t_max, None if ts is None else jnp.asarray(ts), wind_a, dt0, n, cfg)
+    # times and the first step as arrays, not Python floats: a new t_max reuses the compilation
+    ft = jnp.result_type(float)
+    dt0_a = None if dt0 is None else jnp.asarray(dt0, ft)
+    ts_a = None if ts is None else jnp.asarray(ts)
+    res = solve_body(model, state0, jnp.asarray(0.0, ft), jnp.asarray(t_max, ft), ts_a, wind_a, dt0_a, n, cfg)
     return _flight(res, ts, n, batched, cfg)
 
 

@@ -263,7 +263,12 @@ def simulate_fast(
         devices=int(devices),
     )
     wind_a = jnp.zeros(3) if wind is None else jnp.asarray(wind)
-    res = solve(resolved, params, state0, t0, t1, None if ts is None else jnp.asarray(ts), wind_a, dt0, n, cfg)
+    # times and the first step as arrays, not Python floats: a new t1 reuses the compilation
+    ft = jnp.result_type(float)
+    t0_a, t1_a = jnp.asarray(t0, ft), jnp.asarray(t1, ft)
+    dt0_a = None if dt0 is None else jnp.asarray(dt0, ft)
+    ts_a = None if ts is None else jnp.asarray(ts)
+    res = solve(resolved, params, state0, t0_a, t1_a, ts_a, wind_a, dt0_a, n, cfg)
     return _trajectory(res, ts, n, batched, has_gamma, cfg)
 
 

@@ -538,10 +538,10 @@ def _versions() -> dict:
 
 
 def _require_pyarrow():
-    import importlib.util
-
-    if importlib.util.find_spec("pyarrow") is None:
-        raise ImportError("sweep writes Parquet and CSV tables with pyarrow: pip install 'jaxboom[sweep]'")
+    try:
+        import pyarrow  # noqa: F401
+    except ImportError as e:
+        raise ImportError("sweep writes Parquet and CSV tables with pyarrow: pip install 'jaxboom[sweep]'") from e
 
 
 def _write_table(path: pathlib.Path, table: dict, meta: dict):

@@ -210,6 +210,8 @@ def have_matplotlib() -> bool:
         >>> have_matplotlib()   # the dev extra installs matplotlib
         True
     """
-    import importlib.util
-
-    return importlib.util.find_spec("matplotlib") is not None
+    try:
+        import matplotlib.figure  # noqa: F401
+    except ImportError:
+        return False
+    return True

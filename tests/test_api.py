@@ -135,6 +135,8 @@ def test_fit_keyword_is_deprecated_but_still_works():
     with pytest.warns(DeprecationWarning, match=r"fit\(fit=...\) is deprecated.*fields="):
         with pytest.raises(ValueError, match="fields must be distinct names"):
             jb.fit(P, S, [1.0, 2.0], np.zeros((2, 3)), fit=("cx0", "cx0"))
+    with pytest.raises(ValueError, match="fields= only"):
+        jb.fit(P, S, [1.0, 2.0], np.zeros((2, 3)), fields=("cy1",), fit=("cx0",))
     with pytest.warns(DeprecationWarning, match=r"fit_batch\(fit=...\)"):
         with pytest.raises(ValueError, match="fields must be distinct names"):
             jb.fit_batch(P, S, [1.0, 2.0], np.zeros((2, 2, 3)), fit=("nope",))
@@ -164,3 +166,16 @@ def test_figures_leave_pyplot_alone(tmp_path):
     import matplotlib.pyplot as plt
 
     assert plt.get_fignums() == []  # not registered with pyplot
+
+
+def test_a_new_end_time_reuses_the_compilation(caplog):
+    """Regression: t1 (and t_max, dt0) reached the compiled solve as Python floats, which
+    equinox's filter_jit treats as static: every new value recompiled (3-5 s each)."""
+    import logging
+
+    jb.simulate_fast(P, S, 30.0, dt0=0.1)  # compiles (or reuses an earlier compile of this shape)
+    with jax.log_compiles(True), caplog.at_level(logging.WARNING):
+        caplog.clear()
+        jb.simulate_fast(P, S, 40.0, dt0=0.2)
+    compiles = [r.getMessage() for r in caplog.records if "ompil" in r.getMessage()]
+    assert compiles == [], compiles

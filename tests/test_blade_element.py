@@ -258,9 +258,12 @@ def test_gradient_of_the_flight_matches_finite_differences():
         return jb.fly(case.model, case.throw.replace(speed=speed), 0.4, rtol=1e-10, atol=1e-10).final.position
 
     g = jax.jacfwd(end)(25.0)
-    h = 1e-3
+    # AD holds the accepted steps fixed; the difference quotient lets them move, and the jumps
+    # of the step sequence make it noisy at small h (measured: 5e-4 at h = 1e-3 on jax 0.7.2,
+    # 3e-3 at h = 1e-4). At h = 1e-2 the truncation error is still negligible and AD agrees to
+    # 2.2e-4 (jax 0.10.2) and 1e-4 (jax 0.7.2); AD differs between the two JAX by 1.4e-4.
+    h = 1e-2
     fd = (end(25.0 + h) - end(25.0 - h)) / (2 * h)
-    # AD holds the accepted steps fixed; the difference quotient lets them move: 1.2e-4 measured
     np.testing.assert_allclose(np.asarray(g), np.asarray(fd), rtol=5e-4, atol=1e-7)
 
 

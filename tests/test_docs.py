@@ -15,18 +15,21 @@
    - option flags ``ELLIPSIS`` and ``NORMALIZE_WHITESPACE`` are on; print rounded numbers
      (``round(float(x), 4)``, ``print(a.round(3))``) so that the output is stable;
    - they must be cheap: seconds, tiny batches and short flights. Examples that repeat a call
-     of another example (same function, same shapes and static options) reuse its compilation.
-     Those that cannot be cheap (``aim``: about a minute to compile) are listed in
-     ``SLOW_DOCTESTS`` and run under the ``slow`` marker.
+     of another example (same function, same shapes, same ``t1`` and static options: the fused
+     engine compiles per ``t1``) reuse its compilation, and so does the README. Those that
+     cannot be cheap (an optimisation through flights, a sweep, the blade-element engine:
+     10-60 s of compilation each) are listed in ``SLOW_DOCTESTS`` and run under the ``slow``
+     marker (``make test`` runs them, ``make test-fast`` and ``-m "not slow"`` do not).
 3. The Python code blocks of ``README.md``, in the order of the README and in one namespace (a
    later block may use the names of an earlier one), from the repository root:
 
    - ```` ```python ````: runs in the default run;
-   - ```` ```python slow ````: runs too, but only under the ``slow`` marker (a minute or more
-     of compilation: derivatives through a flight, the blade-element model); the slow test
-     runs every ``python`` and ``python slow`` block;
-   - ```` ```python no-run ````: shown, never run (it needs data or names that the README
-     does not define, or takes minutes);
+   - ```` ```python slow ````: runs too, but only under the ``slow`` marker (about a minute
+     of compilation: derivatives through a flight); the slow test runs every ``python`` and
+     ``python slow`` block;
+   - ```` ```python no-run ````: shown, never run: it needs data or names that the README does
+     not define, or minutes of compilation (the blade-element block: its calls, ``load_case``,
+     ``fly``, ``summarize`` and ``Boomerang.from_blades``, run in the docstring examples);
    - ``bash``, ``toml``, ``text``, ``console`` or no language: never run.
 
    GitHub highlights all three Python kinds as Python (it reads the first word). Paths a block
@@ -55,8 +58,22 @@ import jaxboom.plotting
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 
-# Docstring examples too slow for the default run (each compiles a whole optimisation).
-SLOW_DOCTESTS = {"jaxboom.aim", "jaxboom.AimResult"}
+# Docstring examples that cost more than a few seconds, run under the slow marker: each compiles
+# an optimisation through flights (aim: about a minute; fit, fit_batch), a chunked sweep, or the
+# blade-element engine (fly and the examples that repeat its flight). Examples that repeat one
+# call share its compilation, so they go together.
+SLOW_DOCTESTS = {
+    "jaxboom.aim",
+    "jaxboom.AimResult",
+    "jaxboom.fit",
+    "jaxboom.FitResult",
+    "jaxboom.fit_batch",
+    "jaxboom.sweep",
+    "jaxboom.fly",
+    "jaxboom.Flight",
+    "jaxboom.summarize",
+    "jaxboom.plotting.plot_body_flights",
+}
 
 OPTIONFLAGS = doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE
 

@@ -668,7 +668,7 @@ def _(v):
         ),
         NONFINITE,
     ),
-    lambda v: ({"folding_angle": "azimuth", "chord": "Boomerang.chord_root"}.get(v[0], v[0]), "finite"),
+    lambda v: ({"chord": "Boomerang.chord_root"}.get(v[0], v[0]), "finite"),
 )
 def _(v):
     jb.Boomerang.from_blades(**(BLADES | {v[0]: v[1]}))
@@ -2649,7 +2649,7 @@ def test_doc_table_matches_the_kinds_driven_here():
 
 def test_every_public_entry_point_is_driven_or_listed():
     """Each name of jaxboom.__all__ is fuzzed above, or listed here with the reason it is not."""
-    driven = {k.entry for k in KINDS} | {"sweep", "load_spec", "load_case", "load_observations"}
+    driven = {k.entry for k in KINDS} | {"no NaN without a status"}
     covered_by = {  # name -> the entry of the table that drives it
         "Boomerang": "Boomerang",
         "Polar": "Polar",
@@ -2698,5 +2698,5 @@ def test_every_public_entry_point_is_driven_or_listed():
     }
     for name in jb.__all__:
         assert name in covered_by or name in not_fuzzed, f"jaxboom.{name} is neither fuzzed nor listed"
-        if name in covered_by and covered_by[name] in {k.entry for k in KINDS}:
-            assert covered_by[name] in driven
+        if name in covered_by:
+            assert covered_by[name] in driven, f"jaxboom.{name}: no kind drives {covered_by[name]!r}"

@@ -67,9 +67,11 @@ def main():
         s = jb.summarize(f)
         return np.array([s["catch_m"], s["t_catch_s"], s["far_m"]])
 
-    o = both("fly vee preset (catch m, catch s, far m)", lambda: jb.fly(case.model, case.throw, case.t_max, ts=ts), catch)
+    o = both(
+        "fly vee preset (catch m, catch s, far m)", lambda: jb.fly(case.model, case.throw, case.t_max, ts=ts), catch
+    )
     o["abs_err"] = np.abs(o[False] - o[True]).tolist()
-    for name, o in rows.items():
+    for o in rows.values():
         o["float64"] = np.asarray(o.pop(True)).tolist()
         o["float32"] = np.asarray(o.pop(False)).tolist()
     print(f"{'flight':44s} {'error (float32 vs float64)':>28s} {'wall f64 / f32 (s)':>20s}")

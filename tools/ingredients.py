@@ -84,9 +84,7 @@ def main():
             )
     out = Path(__file__).resolve().parents[1] / "docs" / "ingredients.json"
     out.write_text(json.dumps(rows, indent=2) + "\n")
-    print(
-        "\n| change from the case file | flight (s) | farthest (m) | top (m) | closest return (m) | lands at (m) |"
-    )
+    print("\n| change from the case file | flight (s) | farthest (m) | top (m) | closest return (m) | lands at (m) |")
     print("|---|---:|---:|---:|---:|---:|")
     for name, s in rows.items():
         print(
