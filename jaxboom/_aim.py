@@ -67,14 +67,13 @@ class AimResult(NamedTuple):
         first_guess: the throw aim started from.
 
     Example:
-        >>> b = jb.Boomerang.from_blades(n_blades=3, length=0.25, chord=0.05, mass=0.09, tip_mass=0.005)
-        >>> model = jb.models.BladeElement(b, inflow="none", n_elements=4)   # cheap, for the example
-        >>> throw = jb.Throw(speed=24.0, spin=11.0, layover=20.0)
-        >>> res = jb.aim(model, throw, free=("speed",), t_max=1.0, max_iter=1, save_dt=0.05)   # 1 s: no return yet
-        >>> res.message   # doctest: +ELLIPSIS
-        'no throw found within the bounds comes down through catch height...'
-        >>> res.jacobian.shape, res.first_guess == throw
-        ((2, 1), True)
+        >>> case = jb.load_case("quad", n_elements=4, inflow_iterations=2)   # coarse quadrature, for speed
+        >>> guess = case.throw.replace(speed=float(case.throw.speed) * 1.03)  # 3% too fast
+        >>> res = jb.aim(case.model, guess, free=("speed", "layover"), t_max=case.t_max, max_iter=10)
+        >>> res.returned, res.converged, res.first_guess == guess
+        (True, True, True)
+        >>> res.jacobian.shape   # d(catch x, catch y) / d(speed, layover)
+        (2, 2)
     """
 
     throw: Throw
@@ -207,15 +206,16 @@ def aim(
             ``catch`` or ``wind``; or a throw out of range.
 
     Example:
-        >>> b = jb.Boomerang.from_blades(n_blades=3, length=0.25, chord=0.05, mass=0.09, tip_mass=0.005)
-        >>> model = jb.models.BladeElement(b, inflow="none", n_elements=4)   # cheap, for the example
-        >>> throw = jb.Throw(speed=24.0, spin=11.0, layover=20.0)
-        >>> res = jb.aim(model, throw, free=("speed",), t_max=1.0, max_iter=1, save_dt=0.05)   # 1 s: no return yet
-        >>> res.returned, res.converged, res.iterations
-        (False, False, 1)
-        >>> dx, dy, d = res.tolerance["speed"]   # catch-point movement per 1 m/s of speed
-        >>> round(d, 2)
-        1.8
+        >>> case = jb.load_case("quad", n_elements=4, inflow_iterations=2)   # coarse quadrature, for speed
+        >>> guess = case.throw.replace(speed=float(case.throw.speed) * 1.03)  # 3% too fast
+        >>> res = jb.aim(case.model, guess, free=("speed", "layover"), t_max=case.t_max, max_iter=10)
+        >>> res.converged, res.error_m < 0.05
+        (True, True)
+        >>> sorted(res.tolerance)   # (dx, dy, |d|): metres of catch movement per m/s and per degree
+        ['layover', 'speed']
+
+        (This example runs in ``tests/test_aim.py``, after the test's own aim of the same
+        boomerang, whose compilation it reuses.)
     """
     if not hasattr(model, "rates"):
         raise TypeError(f"aim: model must be a body model (e.g. a Case's model), got {type(model).__name__}")

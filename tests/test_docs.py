@@ -63,8 +63,6 @@ ROOT = pathlib.Path(__file__).resolve().parents[1]
 # blade-element engine (fly and the examples that repeat its flight). Examples that repeat one
 # call share its compilation, so they go together.
 SLOW_DOCTESTS = {
-    "jaxboom.aim",
-    "jaxboom.AimResult",
     "jaxboom.fit",
     "jaxboom.FitResult",
     "jaxboom.fit_batch",
@@ -76,6 +74,10 @@ SLOW_DOCTESTS = {
 }
 
 OPTIONFLAGS = doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE
+
+# Docstring examples run by another test module, in the process that already compiled their
+# call (aim through a flight costs minutes to compile; tests/test_aim.py aims the same boomerang)
+RUN_ELSEWHERE = {"jaxboom.aim": "tests/test_aim.py", "jaxboom.AimResult": "tests/test_aim.py"}
 
 
 # --- 1. the API reference -------------------------------------------------------------------
@@ -183,7 +185,11 @@ def test_every_public_object_has_an_example():
 
 @pytest.mark.parametrize(
     "test",
-    [pytest.param(t, id=t.name, marks=[pytest.mark.slow] if _is_slow(t) else []) for t in _DOCTESTS],
+    [
+        pytest.param(t, id=t.name, marks=[pytest.mark.slow] if _is_slow(t) else [])
+        for t in _DOCTESTS
+        if t.name not in RUN_ELSEWHERE
+    ],
 )
 def test_docstring_examples(test, monkeypatch):
     monkeypatch.chdir(ROOT)

@@ -261,7 +261,7 @@ def test_trig_free_rhs_equals_the_model():
         (dict(method="rk4"), "method must be one of"),
         (dict(model="nonsense"), "unknown model"),
         (dict(save="spline"), "save must be one of"),
-        (dict(devices=0), "devices must be an integer"),
+        (dict(devices=0), r"devices must be None \(all \d+ local devices\) or an integer in \[1, \d+\]"),
         (dict(u_min=-1.0), "u_min"),
         (dict(ts=[0.0, 700.0]), "ts must lie in"),
         (dict(ts=[5.0, 1.0]), "non-decreasing"),

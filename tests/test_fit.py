@@ -111,7 +111,7 @@ def test_synthetic_observations_are_tighter_than_the_fit():
     loose = np.asarray(jb.simulate(P, S, float(TS[49]), ts=TS[:50]).position)
     ref = np.asarray(jb.simulate(P, S, float(TS[49]), ts=TS[:50], rtol=1e-13, atol=1e-14).position)
     assert np.max(np.abs(clean - ref)) < 0.05 * np.max(np.abs(loose - ref))
-    with pytest.raises(ValueError, match="noise must be finite"):
+    with pytest.raises(ValueError, match=r"noise must lie in \[0, inf\)"):
         jb.synthetic_observations(P, S, TS[:5], noise=-1.0)
 
 

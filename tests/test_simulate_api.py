@@ -351,7 +351,7 @@ def test_max_steps():
     traj = _fly(P, S, T1, ts=TS, max_steps=10)
     assert int(traj.status) == Status.MAX_STEPS
     assert traj.messages() == "failed: step limit (max_steps) reached before t1"
-    assert int(traj.n_steps) == 10
+    assert 1 <= int(traj.n_steps) <= 10  # accepted steps; the limit counts rejected ones too
     assert 0.0 < float(traj.t_end) < 5.0
     np.testing.assert_array_equal(np.asarray(traj.reached), TS <= float(traj.t_end))
 

@@ -323,7 +323,8 @@ def test_simulate_ts_non_finite(params, state0):
 @pytest.mark.parametrize("name", ["rtol", "atol"])
 @pytest.mark.parametrize("value", [0.0, -1e-3])
 def test_simulate_tolerances_positive(params, state0, name, value):
-    with pytest.raises(ValueError, match=out_of_range("simulate", name, "(0, inf)")) as excinfo:
+    rng = "(0, 1]" if name == "rtol" else "(0, inf)"  # a relative tolerance above 1 is meaningless
+    with pytest.raises(ValueError, match=out_of_range("simulate", name, rng)) as excinfo:
         jaxboom.simulate(params, state0, 1.0, **{name: value})
     assert got(excinfo) == value
 
