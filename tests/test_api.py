@@ -179,3 +179,14 @@ def test_a_new_end_time_reuses_the_compilation(caplog):
         jb.simulate_fast(P, S, 40.0, dt0=0.2)
     compiles = [r.getMessage() for r in caplog.records if "ompil" in r.getMessage()]
     assert compiles == [], compiles
+
+
+def test_module_docstrings_list_what_exists():
+    """Regression: the package docstring listed two presets of six, cli's one command of five."""
+    import jaxboom.cli
+    from jaxboom._presets import BODY_PRESETS
+
+    for name in tuple(jb.PRESETS) + tuple(BODY_PRESETS):
+        assert f'"{name}"' in jb.__doc__ or f"``{name}``" in jb.__doc__, name
+    for cmd in ("paper", "throw", "fit", "sweep", "aim"):
+        assert f"jaxboom {cmd}" in jaxboom.cli.__doc__, cmd

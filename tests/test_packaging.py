@@ -57,6 +57,7 @@ def test_the_core_runs_without_matplotlib_and_pyarrow(tmp_path):
         "rc = main(['paper', '--t1', '20', '--n-save', '5', '--models', 'averaged', '--quiet',"
         f" '--out', r'{tmp_path}'])\n"
         "assert rc == 0, rc\n"
+        "import jax; assert not jax.config.jax_enable_x64, 'cli.main changed the global x64 setting'\n"
         "try:\n"
         f"    jb.sweep({{'n': 2, 't1': 5.0}}, r'{tmp_path / 'sw'}', progress=False)\n"
         "except ImportError as e:\n"
