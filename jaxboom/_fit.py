@@ -330,7 +330,7 @@ def _run_lm(problem, z0, data, max_iter, gtol, ftol):
         pred = (-(g @ step) - 0.5 * step @ (jtj @ step)) / n  # predicted decrease of 1/2 mean r^2
         small_pred = better & (pred <= ftol * f_now)
         small_grad = jnp.max(jnp.abs(g)) / n < gtol
-        small_step = jnp.max(jnp.abs(step)) < 1e-12 * (1 + jnp.max(jnp.abs(z)))
+        small_step = jnp.max(jnp.abs(step)) < _step_tol(z) * (1 + jnp.max(jnp.abs(z)))
         failed_start = c["first"] & ~better
         done = small_pred | small_grad | small_step | (lam > 1e12) | failed_start | ~_finite(step)
         return dict(
@@ -431,7 +431,7 @@ def _run_lm_lanes(problem, z0, data, max_iter, gtol, ftol):
         pred = (-jnp.sum(g * step, 1) - 0.5 * jnp.einsum("bi,bij,bj->b", step, jtj, step)) / n
         small_pred = better & (pred <= ftol * f_now)
         small_grad = jnp.max(jnp.abs(g), axis=1) / n < gtol
-        small_step = jnp.max(jnp.abs(step), axis=1) < 1e-12 * (1 + jnp.max(jnp.abs(z), axis=1))
+        small_step = jnp.max(jnp.abs(step), axis=1) < _step_tol(z) * (1 + jnp.max(jnp.abs(z), axis=1))
         failed_start = c["first"] & ~better
         stop = small_pred | small_grad | small_step | (lam > 1e12) | failed_start | ~fin(step, 1)
         done = c["done"] | (live & stop)
@@ -494,8 +494,19 @@ def _run_optx_lm(problem, z0, data, max_iter, gtol, ftol):
 _RUNNERS = {"lbfgs": _run_lbfgs, "adam": _run_adam, "lm": _run_lm, "optx-lm": _run_optx_lm}
 
 
+def _floor(ftol: float, z0) -> float:
+    """ftol no finer than the dtype resolves (ten machine epsilons: 2.2e-15 float64, 1.2e-6 float32)."""
+    return max(float(ftol), 10 * float(jnp.finfo(z0.dtype).eps))
+
+
+def _step_tol(z) -> float:
+    """A negligible LM step, relative to (1 + |z|): 1e-12, or ten epsilons where the dtype is coarser."""
+    return max(1e-12, 10 * float(jnp.finfo(z.dtype).eps))
+
+
 def _core(problem, optimizer, max_iter, gtol, ftol, sigma_given, z0, data):
     """Pure, vmappable: optimise, then Gauss-Newton uncertainty in the physical fields."""
+    ftol = _floor(ftol, z0)
     z, k, hist, converged, r, jac_z = _RUNNERS[optimizer](problem, z0, data, max_iter, gtol, ftol)
     if jac_z is None:
         r, jac_z = problem.res_jac(z, data)
@@ -534,6 +545,7 @@ _core_jit = eqx.filter_jit(_core)
 
 
 def _core_batch(problem, optimizer, max_iter, gtol, ftol, sigma_given, z0, data):
+    ftol = _floor(ftol, z0)
     if optimizer == "lm" and problem.engine == "fused":  # every dataset's flights in one set of lanes
         z, k, hist, converged, r, jac_z = _run_lm_lanes(problem, z0, data, max_iter, gtol, ftol)
         one = lambda *a: _uncertainty(problem, *a, data[5], sigma_given)
@@ -718,7 +730,8 @@ def fit(
             or ``"optx-lm"`` (optimistix's Levenberg-Marquardt on the same residuals).
         max_iter: iteration limit.
         gtol: stop when max |grad| < gtol.
-        ftol: stop when the relative decrease of the objective is below ftol.
+        ftol: stop when the relative decrease of the objective is below ftol (floored at ten
+            machine epsilons of the dtype: 1.2e-6 in float32, where the default cannot be met).
         rtol: the flights' relative tolerance; the flights' integration defaults as
             everywhere (1e-6, 1e-9, 200,000 steps, KenCarp4 in float64;
             :class:`jaxboom.Integrator`). For tracked data the looser ``rtol=3e-5, atol=3e-8``

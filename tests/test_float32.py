@@ -84,3 +84,14 @@ def test_body_preset_in_float32():
     assert abs(s32["catch_m"] - s64["catch_m"]) < 0.02
     assert abs(s32["t_catch_s"] - s64["t_catch_s"]) < 0.01
     assert abs(s32["far_m"] - s64["far_m"]) < 0.02
+
+
+def test_fit_stopping_rule_is_floored_at_the_dtype_resolution():
+    """Regression: in float32 LM could never meet ftol=1e-12 (nor its 1e-12 step test) and ran
+    to max_iter unconverged on jax 0.7.2; both are floored at ten machine epsilons now."""
+    from jaxboom._fit import _floor, _step_tol
+
+    z32, z64 = jnp.zeros(2, jnp.float32), np.zeros(2)
+    assert _floor(1e-12, z32) == pytest.approx(10 * np.finfo(np.float32).eps)
+    assert _floor(1e-12, z64) == 1e-12 and _floor(1e-3, z32) == 1e-3
+    assert _step_tol(z32) == pytest.approx(10 * np.finfo(np.float32).eps) and _step_tol(z64) == 1e-12
