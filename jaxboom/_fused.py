@@ -116,9 +116,7 @@ def _check(params, state0, t1, t0, method, rtol, atol, lanes, devices, max_steps
     for name, v in (("lanes", lanes), ("max_steps", max_steps)):
         if isinstance(v, bool) or not (isinstance(v, (int, np.integer)) and v >= 1):
             raise ValueError(f"simulate_fast: {name} must be a positive integer, got {v!r}")
-    n_dev = len(jax.devices())
-    if isinstance(devices, bool) or not (isinstance(devices, (int, np.integer)) and 1 <= devices <= n_dev):
-        raise ValueError(f"simulate_fast: devices must be an integer in [1, {n_dev}], got {devices!r}")
+    check_devices("simulate_fast", devices)
     state0.validate()
     return resolved
 
