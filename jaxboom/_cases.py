@@ -43,7 +43,7 @@ from ._body import Throw
 from ._boomerang import Boomerang
 from ._polar import DATA, Polar
 
-__all__ = ["Case", "load_case", "CASES"]
+__all__ = ["Case", "load_case", "CASES", "MODEL_FIELDS", "model_builder"]
 
 CASES = {p.stem: p for p in sorted((DATA / "cases").glob("*.toml"))}
 
@@ -245,11 +245,7 @@ def load_case(path_or_name, **aero_changes) -> Case:
         (8, 'source', 6.0)
     """
     path = _resolve(path_or_name)
-    with open(path, "rb") as fh:
-        try:
-            doc = tomllib.load(fh)
-        except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-            raise ValueError(f"{path}: not valid TOML ({exc})") from None
+    doc = _read(path)
     for sec, body in doc.items():
         if sec == "name":
             continue
@@ -274,63 +270,141 @@ def load_case(path_or_name, **aero_changes) -> Case:
         raise ValueError(f"{path}: {exc}") from None
 
 
-def _build(path, doc, bm, pol, aero, air, th, aero_changes) -> Case:
-    from ._body import check_throw_geometry
-    from .models.bem import BladeElement
+#: numeric keys of [boomerang] and [polar] that :func:`jaxboom.design` and tracked-flight fits
+#: may move, with their units (as in the file: metres, degrees, kg; the polar scales are factors)
+MODEL_FIELDS = {
+    "mass": "kg",
+    "blade_length": "m",
+    "chord": "m",
+    "chord_tip": "m",
+    "folding_angle": "deg",
+    "sweep": "deg",
+    "coning": "deg",
+    "pitch": "deg",
+    "twist": "deg",
+    "ac_offset": "m",
+    "tip_mass": "kg",
+    "cl_scale": "",
+    "cd_scale": "",
+    "cm_scale": "",
+}
 
+
+def _geometry_values(bm: dict, pol: dict) -> dict:
+    """Every field of :data:`MODEL_FIELDS` as a float, the file's defaults filled in."""
     n = int(bm["n_blades"])
-    fold = float(bm.get("folding_angle", 360.0 / n))
-    ac = float(bm.get("ac_offset", 0.0))
-    chordwise, root_off = 0.0, 0.0
-    if n == 2:
-        root_off = ac
-    else:
-        chordwise = ac
-    chordwise = float(bm.get("chordwise_offset", chordwise))
-    root_off = float(bm.get("root_offset", root_off))
-    sweep = float(bm.get("sweep", 0.0))
-    if n == 2:  # a V: bisector along -x, the elbow at +root_offset
-        azimuth = 180.0 + np.array([-0.5, 0.5]) * fold
-        root = np.array([[root_off, 0.0, 0.0]] * 2)
-    else:
-        azimuth = np.arange(n) * fold
-        root = np.zeros((n, 3))
-        if root_off:
-            root[:, :2] = root_off * np.stack([np.cos(np.radians(azimuth)), np.sin(np.radians(azimuth))], -1)
-    if pol:
-        base = path.parent
-        polar = Polar.from_csv(
-            base / pol["cl"],
-            base / pol["cd"],
-            base / pol["cm"],
-            cl_scale=float(pol.get("cl_scale", 1.0)),
-            cd_scale=float(pol.get("cd_scale", 1.0)),
-            cm_scale=float(pol.get("cm_scale", 1.0)),
-        )
-    else:
-        from ._polar import naca0012
-
-        polar = naca0012()
-    boom = Boomerang.from_blades(
-        n_blades=n,
-        length=float(bm["blade_length"]),
-        chord=float(bm["chord"]),
-        chord_tip=bm.get("chord_tip"),
+    return dict(
         mass=float(bm["mass"]),
-        azimuth=azimuth,
-        root=root,
-        sweep=sweep,
+        blade_length=float(bm["blade_length"]),
+        chord=float(bm["chord"]),
+        chord_tip=float(bm.get("chord_tip", bm["chord"])),
+        folding_angle=float(bm.get("folding_angle", 360.0 / n)),
+        sweep=float(bm.get("sweep", 0.0)),
         coning=float(bm.get("coning", 0.0)),
         pitch=float(bm.get("pitch", 0.0)),
         twist=float(bm.get("twist", 0.0)),
-        ac_offset=chordwise,
+        ac_offset=float(bm.get("ac_offset", 0.0)),
         tip_mass=float(bm.get("tip_mass", 0.0)),
+        cl_scale=float(pol.get("cl_scale", 1.0)),
+        cd_scale=float(pol.get("cd_scale", 1.0)),
+        cm_scale=float(pol.get("cm_scale", 1.0)),
+    )
+
+
+def _make_boomerang(bm: dict, polar: Polar | None, v: dict) -> Boomerang:
+    """The boomerang of section ``bm`` with the field values ``v`` (floats or tracers).
+
+    ``polar`` is the unscaled section polar (``None``: NACA 0012); ``v`` holds every key of
+    :data:`MODEL_FIELDS` (:func:`_geometry_values`, some replaced by traced values).
+    """
+    import jax.numpy as jnp
+
+    from ._polar import naca0012
+
+    n = int(bm["n_blades"])
+    ac = v["ac_offset"]
+    chordwise, root_off = (0.0, ac) if n == 2 else (ac, 0.0)
+    if "chordwise_offset" in bm:
+        chordwise = float(bm["chordwise_offset"])
+    if "root_offset" in bm:
+        root_off = float(bm["root_offset"])
+    fold = v["folding_angle"]
+    if n == 2:  # a V: bisector along -x, the elbow at +root_offset
+        azimuth = 180.0 + jnp.array([-0.5, 0.5]) * fold
+        root = jnp.stack([jnp.array([1.0, 0.0, 0.0]) * root_off] * 2)
+    else:
+        azimuth = jnp.arange(n) * fold
+        az = jnp.radians(azimuth)
+        root = root_off * jnp.stack([jnp.cos(az), jnp.sin(az), jnp.zeros(n)], -1)
+    polar = naca0012() if polar is None else polar
+    polar = polar.scaled(cl=v["cl_scale"], cd=v["cd_scale"], cm=v["cm_scale"])
+    return Boomerang.from_blades(
+        n_blades=n,
+        length=v["blade_length"],
+        chord=v["chord"],
+        chord_tip=v["chord_tip"],
+        mass=v["mass"],
+        azimuth=azimuth,
+        root=root,
+        sweep=v["sweep"],
+        coning=v["coning"],
+        pitch=v["pitch"],
+        twist=v["twist"],
+        ac_offset=chordwise,
+        tip_mass=v["tip_mass"],
         inertia=bm.get("inertia"),
         polar=polar,
         disc_area=bm.get("disc_area"),
         hand=int(bm.get("hand", 1)),
         centre="inertia" not in bm,
     )
+
+
+def _unscaled_polar(path: Path, pol: dict) -> Polar | None:
+    if not pol:
+        return None
+    base = path.parent
+    return Polar.from_csv(base / pol["cl"], base / pol["cd"], base / pol["cm"])
+
+
+def _read(path: Path) -> dict:
+    with open(path, "rb") as fh:
+        try:
+            return tomllib.load(fh)
+        except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+            raise ValueError(f"{path}: not valid TOML ({exc})") from None
+
+
+def model_builder(case: Case):
+    """(values, build) for a loaded case: its :data:`MODEL_FIELDS` values, and ``build(values)``.
+
+    ``build(changes)`` returns ``case.model`` (its air and aero options kept) with the boomerang
+    rebuilt from the case file's geometry with ``changes`` ({field: value}, floats or tracers,
+    units of :data:`MODEL_FIELDS`) in place of the file's values: mass properties, disc area and
+    polar follow. Pure JAX in the values, so ``jit``, ``jvp`` and ``grad`` reach them. The
+    geometry comes from ``case.path`` (a changed ``case.model.boomerang`` is not seen).
+    """
+    import equinox as eqx
+
+    doc = _read(case.path)
+    bm, pol = doc["boomerang"], doc.get("polar", {})
+    values = _geometry_values(bm, pol)
+    polar = _unscaled_polar(case.path, pol)
+
+    def build(changes: dict):
+        bad = set(changes) - set(MODEL_FIELDS)
+        if bad:
+            raise ValueError(f"{case.name}: unknown model field(s) {sorted(bad)}; fields are {sorted(MODEL_FIELDS)}")
+        return eqx.tree_at(lambda m: m.boomerang, case.model, _make_boomerang(bm, polar, values | dict(changes)))
+
+    return values, build
+
+
+def _build(path, doc, bm, pol, aero, air, th, aero_changes) -> Case:
+    from ._body import check_throw_geometry
+    from .models.bem import BladeElement
+
+    boom = _make_boomerang(bm, _unscaled_polar(path, pol), _geometry_values(bm, pol))
     opts = dict(
         inflow=str(aero.get("induced_velocity", "momentum")),
         kx=float(aero.get("kx", 1.5)),

@@ -15,7 +15,7 @@ import tomllib
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-TRANSITIVE = {"lineax": "0.0.8"}  # diffrax's dependency, at the oldest that jax 0.7.2 allows
+TRANSITIVE = {"lineax": "0.0.8"}  # diffrax's dependency, at the oldest that the lowest jax allows
 SKIP = {"numba", "llvmlite"}
 
 

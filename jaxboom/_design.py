@@ -1,0 +1,581 @@
+"""Design: the boomerang that does what you want, by gradients through its flights (issue 13).
+
+:func:`design` moves geometry, mass and polar fields of a case (:data:`jaxboom._cases.MODEL_FIELDS`:
+pitch, twist, coning, chord, blade length, tip weights, folding angle, ...) and, if asked, the
+release (:data:`jaxboom._aim.AIM_VARIABLES`), inside bounds, to minimise a competition
+objective while the boomerang keeps coming back:
+
+- ``"fast_catch"``: the catch time t_c, s (the Fast Catch event: five throws and catches, each
+  past the 20 m line); the range may not fall below the start's (or ``min_range``);
+- ``"time_aloft"``: -t_c, s (Maximum Time Aloft, with the catch kept at the thrower);
+- ``"accuracy"``: the mean of |p_c - catch|^2, m^2, over a cloud of perturbed throws (the
+  Accuracy event scores the landing point's distance from the centre); the cloud is one
+  vmapped, differentiated batch of flights, so the design is robust and not tuned to one throw;
+- or a callable ``objective(metrics) -> scalar`` of :class:`DesignMetrics` (batched: one row
+  per throw), so users can write their own.
+
+The catch point p_c and time t_c are those of :func:`jaxboom._aim.catch_point`: where the flight
+comes down through catch height after its farthest point, linear between dense saves. The
+constraints enter as quadratic penalties, ``penalty`` (objective units per m^2) times the mean
+of ``relu(|p_c - catch| - return_radius)^2``, ``relu(min_range - range)^2`` and
+``relu(min_height - lowest height before the catch)^2``.
+
+The method: every free variable x in [lo, hi] is x = lo + (hi - lo)(1 - cos(pi s)) / 2 of an
+unbounded s (as in :func:`jaxboom.aim`); one compiled call gives the flight metrics and their
+forward-mode Jacobian in s (one tangent per free variable through the fused engine), the
+objective's gradient is the chain rule through it, and optax's Adam steps in s. The result is
+the best *feasible* iterate (penalties zero and the flights returned), or, when no iterate is
+feasible, the one with the lowest penalised objective, with a message saying so.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from pathlib import Path
+from typing import NamedTuple
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from ._aim import AIM_VARIABLES, catch_point
+from ._body import Throw
+from ._cases import MODEL_FIELDS, Case, _make_boomerang, _read, _unscaled_polar, load_case
+from ._checks import check_count, check_scalar, real_array
+from ._options import Integrator, resolve_integrator
+
+__all__ = ["design", "DesignResult", "DesignMetrics", "catch_cloud", "OBJECTIVES", "THROW_ERRORS"]
+
+OBJECTIVES = ("fast_catch", "time_aloft", "accuracy")
+
+#: one standard deviation of a thrower's release errors (m/s, rev/s, degrees), for ``accuracy``
+#: and :func:`catch_cloud`; independent Gaussians
+THROW_ERRORS = {"speed": 1.0, "spin": 0.5, "layover": 2.0, "elevation": 1.0, "direction": 2.0, "disc_angle": 2.0}
+
+_METRIC_NAMES = ("t_catch_s", "catch_x_m", "catch_y_m", "catch_error_m", "range_m", "top_m", "low_m", "catch_speed_mps")
+
+
+class DesignMetrics(NamedTuple):
+    """What a flight did, per throw (leading axis: the throws of a cloud), metres and seconds.
+
+    Attributes:
+        t_catch_s: when it comes down through catch height after its far point, s (when it never
+            does: the time of its closest approach after the far point).
+        catch_x_m: the catch point's x, m.
+        catch_y_m: the catch point's y, m.
+        catch_error_m: the catch point's distance from the target catch point, m.
+        range_m: the farthest horizontal distance from the thrower, m.
+        top_m: the greatest height, m.
+        low_m: the lowest height before the catch, m (a dip that skims the ground).
+        catch_speed_mps: the speed at the catch, m/s.
+        returned: whether it came down through catch height after its far point (not
+            differentiated).
+    """
+
+    t_catch_s: jax.Array
+    catch_x_m: jax.Array
+    catch_y_m: jax.Array
+    catch_error_m: jax.Array
+    range_m: jax.Array
+    top_m: jax.Array
+    low_m: jax.Array
+    catch_speed_mps: jax.Array
+    returned: jax.Array
+
+
+def _flight_metrics(t, position, velocity, reached, target, catch_height):
+    """The float metrics (8,) and ``returned`` of one flight's dense saves."""
+    xy, tc, found = catch_point(t, position, reached, catch_height)
+    p = jnp.where(reached[:, None], position, position[0])
+    horiz = jnp.hypot(p[:, 0], p[:, 1])
+    rng = jnp.max(horiz)
+    top = jnp.max(p[:, 2])
+    low = jnp.min(jnp.where(t <= tc, p[:, 2], jnp.inf))
+    speed = jnp.linalg.norm(jnp.where(reached[:, None], velocity, velocity[0]), axis=-1)
+    vc = jnp.interp(tc, t, speed)
+    err = jnp.sqrt(jnp.sum((xy - target) ** 2) + 1e-30)
+    return jnp.stack([tc, xy[0], xy[1], err, rng, top, low, vc]), found
+
+
+def _as_metrics(m, returned) -> DesignMetrics:
+    return DesignMetrics(*(m[..., i] for i in range(len(_METRIC_NAMES))), returned)
+
+
+class _Problem(eqx.Module):
+    """One design problem as a pytree, so that repeated calls of one shape reuse their compilation."""
+
+    model: object
+    polar: object
+    base: dict
+    throw: Throw
+    perturb: Throw | None
+    lo: jax.Array
+    hi: jax.Array
+    target: jax.Array
+    ts: jax.Array
+    wind: jax.Array | None
+    section: tuple = eqx.field(static=True)
+    free_model: tuple = eqx.field(static=True)
+    free_throw: tuple = eqx.field(static=True)
+    t_max: float = eqx.field(static=True)
+    integrator: Integrator = eqx.field(static=True)
+    catch_height: float = eqx.field(static=True)
+
+    def to_x(self, s):
+        return self.lo + (self.hi - self.lo) * 0.5 * (1 - jnp.cos(math.pi * s))
+
+    def build(self, x):
+        k = len(self.free_model)
+        changes = {name: x[i] for i, name in enumerate(self.free_model)}
+        bm = {key: (np.asarray(v).tolist() if isinstance(v, tuple) else v) for key, v in self.section}
+        boom = _make_boomerang(bm, self.polar, self.base | changes)
+        model = eqx.tree_at(lambda m: m.boomerang, self.model, boom)
+        throw = self.throw.replace(**{name: x[k + i] for i, name in enumerate(self.free_throw)})
+        return model, throw
+
+    def metrics(self, x):
+        """(n, 8) float metrics and (n,) returned, for the nominal throw or the cloud."""
+        from ._fly import fly
+
+        model, throw = self.build(x)
+        if self.perturb is None:
+            n = 1
+            throw = Throw(*(jnp.reshape(v, (1,)) for v in throw))
+        else:
+            n = self.perturb.speed.shape[0]
+            throw = Throw(*(a + d for a, d in zip(throw, self.perturb, strict=True)))
+        f = fly(model, throw, self.t_max, ts=jnp.broadcast_to(self.ts, (n,) + self.ts.shape), wind=self.wind,
+                integrator=self.integrator, devices=1)
+        per = jax.vmap(_flight_metrics, in_axes=(0, 0, 0, 0, None, None))
+        return per(f.t, f.position, f.state.velocity, f.reached, self.target, self.catch_height)
+
+
+@eqx.filter_jit
+def _metrics_and_jac(prob: _Problem, s):
+    """Metrics (n, 8), returned (n,) and d metrics / d s (n, 8, k) in one forward-mode pass."""
+
+    def f(s_):
+        m, found = prob.metrics(prob.to_x(s_))
+        return m, (m, found)
+
+    jac, (m, found) = jax.jacfwd(f, has_aux=True)(s)
+    return m, found, jac
+
+
+@eqx.filter_jit
+def _metrics_only(prob: _Problem, x):
+    return prob.metrics(x)
+
+
+class DesignResult(NamedTuple):
+    """What :func:`design` found.
+
+    Attributes:
+        case: the designed boomerang and throw as a :class:`jaxboom.Case` (fly it with
+            ``jaxboom.fly(res.case.model, res.case.throw, res.case.t_max)``).
+        values: {free variable: designed value} (units of :data:`jaxboom._cases.MODEL_FIELDS`
+            and :data:`jaxboom._aim.AIM_VARIABLES`).
+        start: {free variable: starting value}.
+        objective: the objective at the result (s for the time events, m^2 for accuracy).
+        objective_start: the objective at the start.
+        metrics: :class:`DesignMetrics` of the result's flights (numpy; one row per throw).
+        metrics_start: the same at the start.
+        feasible: the result returns (penalties zero, every flight, or 95% of a cloud, coming
+            down through catch height after its far point).
+        iterations: Adam steps taken.
+        history: (objective, penalty) at every iterate, start first.
+        message: plain words.
+    """
+
+    case: Case
+    values: dict
+    start: dict
+    objective: float
+    objective_start: float
+    metrics: DesignMetrics
+    metrics_start: DesignMetrics
+    feasible: bool
+    iterations: int
+    history: list
+    message: str
+
+
+def _default_bounds(name: str, x0: float, values: dict) -> tuple[float, float]:
+    unit = MODEL_FIELDS[name]
+    if name == "tip_mass":
+        return 0.0, max(3.0 * x0, 0.1 * values["mass"] / 2)
+    if name == "folding_angle":
+        return x0 - 20.0, x0 + 20.0
+    if unit == "deg":
+        return x0 - 5.0, x0 + 5.0
+    if unit == "":
+        return 0.7 * x0, 1.3 * x0
+    if name == "ac_offset":
+        return x0 - 0.01, x0 + 0.01
+    return 0.8 * x0, 1.2 * x0
+
+
+def _check_free(free, bounds, values: dict, throw: Throw):
+    every = list(MODEL_FIELDS) + list(AIM_VARIABLES)
+    if isinstance(free, str) or not isinstance(free, (tuple, list)):
+        raise TypeError(f"design: free must be a tuple of field names from {every}, got {free!r}")
+    free = tuple(free)
+    if not free:
+        raise ValueError("design: free must name at least one field")
+    for k in free:
+        if not isinstance(k, str) or k not in every:
+            raise ValueError(f"design: free names {k!r}, not a design field; choose from {every}")
+    if len(set(free)) != len(free):
+        raise ValueError(f"design: free names a field twice: {free}")
+    if bounds is not None and not isinstance(bounds, dict):
+        raise TypeError(f"design: bounds must be a dict {{field: (lo, hi)}}, got {type(bounds).__name__}")
+    bounds = dict(bounds or {})
+    for k in bounds:
+        if k not in free:
+            raise ValueError(f"design: bounds given for {k!r}, which is not free ({free})")
+    model_free = tuple(k for k in free if k in MODEL_FIELDS)
+    throw_free = tuple(k for k in free if k in AIM_VARIABLES)
+    box = {}
+    for k in model_free + throw_free:
+        x0 = values[k] if k in MODEL_FIELDS else float(getattr(throw, k))
+        default = _default_bounds(k, x0, values) if k in MODEL_FIELDS else AIM_VARIABLES[k][1]
+        pair = bounds.get(k, default)
+        try:
+            lo, hi = (float(v) for v in pair)
+        except (TypeError, ValueError):
+            raise ValueError(f"design: bounds for {k} must be a pair (lo, hi) of numbers, got {pair!r}") from None
+        if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi):
+            raise ValueError(f"design: bounds for {k} must be finite with lo < hi, got ({lo}, {hi})")
+        if not lo <= x0 <= hi:
+            raise ValueError(f"design: the starting {k} = {x0} lies outside its bounds ({lo}, {hi})")
+        box[k] = (lo, hi)
+    return model_free, throw_free, box
+
+
+def _perturbations(n: int, errors: dict, seed: int) -> Throw:
+    rng = np.random.default_rng(seed)
+    cols = {k: rng.standard_normal(n) * float(errors.get(k, 0.0)) for k in THROW_ERRORS}
+    return Throw(
+        **{k: jnp.asarray(v) for k, v in cols.items()}, height=jnp.zeros(n), blade_angle=jnp.zeros(n)
+    )
+
+
+def _check_errors(who: str, errors) -> dict:
+    if not isinstance(errors, dict):
+        raise TypeError(f"{who}: throw_errors must be a dict {{variable: standard deviation}}, got {errors!r}")
+    for k, v in errors.items():
+        if k not in THROW_ERRORS:
+            raise ValueError(f"{who}: throw_errors names {k!r}; choose from {list(THROW_ERRORS)}")
+        check_scalar(who, f"throw_errors[{k!r}]", v, lo=0.0, lo_open=False)
+    return dict(errors)
+
+
+def _resolve_case(who: str, case) -> Case:
+    if isinstance(case, Case):
+        return case
+    if isinstance(case, (str, Path)):
+        return load_case(case)
+    raise TypeError(f"{who}: case must be a jaxboom.Case, a case name or a .toml path, got {type(case).__name__}")
+
+
+def _section(case: Case) -> tuple[tuple, object]:
+    doc = _read(case.path)
+    bm = doc["boomerang"]
+    items = tuple(sorted((k, tuple(map(tuple, v)) if k == "inertia" else v) for k, v in bm.items()))
+    return items, doc.get("polar", {})
+
+
+def x0_of(values: dict, throw: Throw, order) -> np.ndarray:
+    return np.array([values[k] if k in MODEL_FIELDS else float(getattr(throw, k)) for k in order])
+
+
+def _s_of(x0, lo, hi) -> np.ndarray:
+    frac = np.clip((x0 - np.asarray(lo)) / np.asarray(hi - lo), 1e-6, 1 - 1e-6)
+    return np.arccos(1 - 2 * frac) / math.pi
+
+
+def _builtin(kind: str, m: DesignMetrics):
+    if kind == "fast_catch":
+        return jnp.mean(m.t_catch_s)
+    if kind == "time_aloft":
+        return -jnp.mean(m.t_catch_s)
+    return jnp.mean(m.catch_error_m**2)
+
+
+def design(
+    case,
+    *,
+    objective: str | Callable = "fast_catch",
+    free=("pitch", "coning", "speed", "layover"),
+    bounds: dict | None = None,
+    throw: Throw | None = None,
+    catch=(0.0, 0.0),
+    catch_height: float = 1.5,
+    return_radius: float = 2.0,
+    min_range: float | None = None,
+    min_height: float = 1.0,
+    n_throws: int | None = None,
+    throw_errors: dict | None = None,
+    seed: int = 0,
+    steps: int = 30,
+    learning_rate: float = 0.02,
+    penalty: float = 100.0,
+    t_max: float | None = None,
+    save_dt: float = 0.01,
+    rtol: float | None = None,
+    atol: float | None = None,
+    integrator: Integrator | None = None,
+    progress: bool = False,
+) -> DesignResult:
+    """Optimise a boomerang's geometry (and, if asked, its release) for an event, by gradients.
+
+    Args:
+        case: the starting boomerang and throw: a :class:`jaxboom.Case`, a packaged case's name
+            (``"quad"``, ``"vee"``, ...) or a ``.toml`` path. Its model's air, inflow and
+            quadrature options are kept; the geometry is rebuilt from its file.
+        objective: ``"fast_catch"``, ``"time_aloft"``, ``"accuracy"`` (see the module
+            docstring), or a callable of :class:`DesignMetrics` (batched, jnp) returning the
+            scalar to minimise.
+        free: the fields that move: geometry, mass and polar fields
+            (:data:`jaxboom._cases.MODEL_FIELDS`) and release variables
+            (:data:`jaxboom._aim.AIM_VARIABLES`).
+        bounds: {field: (lo, hi)}. Defaults: angles +-5 degrees of the start (folding angle
+            +-20), lengths and mass +-20%, polar scales +-30%, ``tip_mass`` from 0 to 3x the start
+            (at least 5% of the mass per blade pair), release variables as in :func:`jaxboom.aim`.
+        throw: the starting release (default the case's).
+        catch: the catch point (x, y), m. catch_height: m.
+        return_radius: m; a catch farther than this from ``catch`` is penalised.
+        min_range: m; a flight that does not go this far out is penalised (default for
+            ``"fast_catch"``: the starting flight's range, so that it cannot come back sooner by
+            going less far; the event's line is 20 m. Else none).
+        min_height: m; a flight that dips below this before the catch is penalised (a dip
+            that skims the ground ends in it when the design moves on).
+        n_throws: the cloud's size (default 256 for ``"accuracy"``, else 1: the nominal throw).
+            With more than one, every flight is a perturbed throw (``throw_errors``, ``seed``:
+            the same cloud at every step).
+        throw_errors: standard deviations of the cloud's release errors (default
+            :data:`THROW_ERRORS`).
+        seed: the cloud's random seed.
+        steps: Adam steps. learning_rate: Adam's, in the unbounded variable s (a step of 1 in s
+            crosses the whole box).
+        penalty: weight of the squared constraint violations, objective units per m^2.
+        t_max: s, the longest flight (default the case's ``t_max`` + 4 s).
+        save_dt: s between the dense saves that the catch is interpolated from.
+        rtol, atol, integrator: the flights' tolerances (as in :func:`jaxboom.fly`).
+        progress: print one line per step.
+
+    Returns:
+        A :class:`DesignResult`: the designed case, its values, before and after.
+
+    Raises:
+        TypeError: a bad ``case``, ``objective``, ``free``, ``bounds``, ``throw`` or
+            ``throw_errors``.
+        ValueError: an unknown or repeated field; bounds that are not finite pairs with lo < hi
+            or that exclude the start; an unknown objective; non-positive ``steps``,
+            ``n_throws``, ``learning_rate``, ``penalty``, ``return_radius``, ``t_max`` or
+            ``save_dt``; a bad ``catch``.
+
+    Example:
+        >>> res = jb.design("quad", objective="fast_catch", free=("pitch", "speed"), min_range=15.0,
+        ...                 steps=3)   # doctest: +SKIP
+        >>> res.metrics.t_catch_s[0] < res.metrics_start.t_catch_s[0]   # doctest: +SKIP
+        True
+    """
+    import optax
+
+    case = _resolve_case("design", case)
+    if isinstance(objective, str):
+        if objective not in OBJECTIVES:
+            raise ValueError(f"design: objective must be one of {OBJECTIVES} or a callable, got {objective!r}")
+    elif not callable(objective):
+        raise TypeError(f"design: objective must be one of {OBJECTIVES} or a callable, got {type(objective).__name__}")
+    throw = case.throw if throw is None else throw
+    if not isinstance(throw, Throw):
+        raise TypeError(f"design: throw must be a jaxboom.Throw, got {type(throw).__name__}")
+    throw = throw.validate()
+    opts = resolve_integrator("design", integrator, loose=dict(rtol=rtol, atol=atol), units="si", default_method="dopri5")
+    section, pol = _section(case)
+    from ._cases import _geometry_values
+
+    values = _geometry_values(dict(section), pol)
+    model_free, throw_free, box = _check_free(free, bounds, values, throw)
+    steps = check_count("design", "steps", steps)
+    for name, v in (("learning_rate", learning_rate), ("penalty", penalty), ("return_radius", return_radius),
+                    ("save_dt", save_dt)):
+        check_scalar("design", name, v, lo=0.0)
+    check_scalar("design", "catch_height", catch_height)
+    if min_range is not None:
+        check_scalar("design", "min_range", min_range, lo=0.0)
+    check_scalar("design", "min_height", min_height, lo=0.0, lo_open=False)
+    t_max = float(case.t_max) + 4.0 if t_max is None else t_max
+    check_scalar("design", "t_max", t_max, lo=0.0)
+    if n_throws is None:
+        n_throws = 256 if objective == "accuracy" else 1
+    n_throws = check_count("design", "n_throws", n_throws)
+    errors = _check_errors("design", THROW_ERRORS if throw_errors is None else throw_errors)
+    c = real_array("design", "catch", catch)
+    if c.shape != (2,) or not np.all(np.isfinite(c)):
+        raise ValueError(f"design: catch must be the catch point (x, y) in m, 2 finite numbers, got {catch!r}")
+
+    order = model_free + throw_free
+    lo = jnp.asarray([box[k][0] for k in order])
+    hi = jnp.asarray([box[k][1] for k in order])
+    prob = _Problem(
+        model=case.model,
+        polar=_unscaled_polar(case.path, pol),
+        base={k: jnp.asarray(v, float) for k, v in values.items()},
+        throw=Throw(*(jnp.asarray(v, float) for v in throw)),
+        perturb=None if n_throws == 1 else _perturbations(n_throws, errors, seed),
+        lo=lo,
+        hi=hi,
+        target=jnp.asarray(c, float),
+        ts=jnp.linspace(0.0, t_max, int(round(t_max / save_dt)) + 1),
+        wind=None if not any(case.wind) else jnp.asarray(case.wind, float),
+        section=section,
+        free_model=model_free,
+        free_throw=throw_free,
+        t_max=float(t_max),
+        integrator=opts,
+        catch_height=float(catch_height),
+    )
+    kind = objective if isinstance(objective, str) else None
+    if min_range is None and kind == "fast_catch":
+        m0, _ = _metrics_only(prob, prob.to_x(jnp.asarray(_s_of(x0_of(values, throw, order), lo, hi))))
+        min_range = 0.999 * float(np.min(np.asarray(m0)[:, 4]))
+    min_r = None if min_range is None else float(min_range)
+
+    def total(m_arr, returned):
+        m = _as_metrics(m_arr, returned)
+        obj = _builtin(kind, m) if kind else jnp.asarray(objective(m), float).reshape(())
+        pen = jnp.mean(jax.nn.relu(m.catch_error_m - return_radius) ** 2)
+        if min_r is not None:
+            pen = pen + jnp.mean(jax.nn.relu(min_r - m.range_m) ** 2)
+        pen = pen + jnp.mean(jax.nn.relu(min_height - m.low_m) ** 2)
+        return obj + penalty * pen, (obj, pen)
+
+    value_grad = jax.jit(jax.value_and_grad(total, has_aux=True))
+
+    x0 = x0_of(values, throw, order)
+    s = jnp.asarray(_s_of(x0, lo, hi))
+    opt = optax.adam(learning_rate)
+    state = opt.init(s)
+    need = 1.0 if n_throws == 1 else 0.95
+    history, best, start = [], None, None
+    s_good, halvings = None, 0
+    for it in range(steps + 1):
+        m, found, jac = _metrics_and_jac(prob, s)
+        (tot, (obj, pen)), dm = value_grad(m, found)
+        obj, pen, tot = float(obj), float(pen), float(tot)
+        frac_ret = float(np.mean(np.asarray(found)))
+        ok = math.isfinite(tot) and frac_ret >= need
+        if start is None:
+            if not math.isfinite(tot):
+                raise ValueError("design: the starting flight gives a non-finite objective; check the case and throw")
+            start = (np.asarray(s), obj, pen, tot, pen == 0.0 and ok, np.asarray(m), np.asarray(found))
+        history.append((obj, pen))
+        if progress:
+            print(f"design step {it:3d}: objective {obj:.5g}, penalty {pen:.3g}, returned {frac_ret:.0%}"
+                  + ("" if ok or s_good is None else ", rejected: halving the step"))
+        if ok or s_good is None:
+            entry = (np.asarray(s), obj, pen, tot, pen == 0.0 and ok, np.asarray(m), np.asarray(found))
+            if best is None or (entry[4], -(obj if entry[4] else tot)) > (best[4], -(best[1] if best[4] else best[3])):
+                best = entry
+        if it == steps:
+            break
+        if not ok and s_good is not None:  # the step lost the return: go halfway back, keep Adam's state
+            halvings += 1
+            if halvings > 8:
+                break
+            s = s_good + 0.5 * (s - s_good)
+            continue
+        halvings = 0
+        s_good = s
+        g = jnp.einsum("nm,nmk->k", dm, jac)
+        upd, state = opt.update(g, state, s)
+        s = optax.apply_updates(s, upd)
+    if best is None:
+        best = start
+
+    x_best = np.asarray(prob.to_x(jnp.asarray(best[0])))
+    named = {k: float(v) for k, v in zip(order, x_best, strict=True)}
+    x_start = {k: float(v) for k, v in zip(order, x0, strict=True)}
+    model_d, _ = prob.build(jnp.asarray(x_best))
+    throw_d = throw.replace(**{k: named[k] for k in throw_free}).validate()
+    designed = case._replace(name=f"{case.name}_designed", model=model_d, throw=throw_d, t_max=float(t_max))
+    m_best, m_start = (_as_metrics(e[5], e[6]) for e in (best, start))
+    unit = "m^2" if kind == "accuracy" else ("s" if kind else "")
+    if best[4]:
+        msg = f"objective {start[1]:.4g} -> {best[1]:.4g} {unit}".rstrip() + f" in {len(history) - 1} steps, returning"
+    else:
+        msg = "no iterate met the constraints (return radius, range, returned flights); the least penalised is returned"
+    return DesignResult(designed, named, x_start, best[1], start[1], m_best, m_start, bool(best[4]),
+                        len(history) - 1, history, msg)
+
+
+def catch_cloud(
+    case,
+    *,
+    throw: Throw | None = None,
+    n: int = 4096,
+    throw_errors: dict | None = None,
+    seed: int = 1,
+    catch=(0.0, 0.0),
+    catch_height: float = 1.5,
+    t_max: float | None = None,
+    save_dt: float = 0.01,
+    chunk: int = 512,
+    rtol: float | None = None,
+    atol: float | None = None,
+    integrator: Integrator | None = None,
+) -> DesignMetrics:
+    """Fly ``n`` perturbed throws of a case and return their :class:`DesignMetrics` (numpy).
+
+    The throws are ``throw`` (default the case's) plus independent Gaussian errors
+    (``throw_errors``, default :data:`THROW_ERRORS`; ``seed``), flown in chunks of ``chunk``.
+    Use it to measure a design on throws the optimiser never saw (a different ``seed``).
+
+    Args:
+        case: a :class:`jaxboom.Case` (e.g. ``DesignResult.case``), a case name or a path.
+        throw: the nominal release. n: the number of throws. throw_errors: standard deviations
+            (m/s, rev/s, degrees). seed: the random seed.
+        catch: the target catch point (x, y), m. catch_height: m.
+        t_max: s (default the case's). save_dt: s between the dense saves.
+        chunk: throws per compiled call. rtol, atol, integrator: as in :func:`jaxboom.fly`.
+
+    Returns:
+        DesignMetrics: numpy arrays with a leading axis of ``n``.
+    """
+    case = _resolve_case("catch_cloud", case)
+    n = check_count("catch_cloud", "n", n)
+    chunk = check_count("catch_cloud", "chunk", chunk)
+    throw = case.throw if throw is None else throw
+    if not isinstance(throw, Throw):
+        raise TypeError(f"catch_cloud: throw must be a jaxboom.Throw, got {type(throw).__name__}")
+    throw = throw.validate()
+    errors = _check_errors("catch_cloud", THROW_ERRORS if throw_errors is None else throw_errors)
+    opts = resolve_integrator("catch_cloud", integrator, loose=dict(rtol=rtol, atol=atol), units="si",
+                              default_method="dopri5")
+    t_max = float(case.t_max) if t_max is None else t_max
+    check_scalar("catch_cloud", "t_max", t_max, lo=0.0)
+    check_scalar("catch_cloud", "save_dt", save_dt, lo=0.0)
+    c = real_array("catch_cloud", "catch", catch)
+    if c.shape != (2,) or not np.all(np.isfinite(c)):
+        raise ValueError(f"catch_cloud: catch must be (x, y) in m, 2 finite numbers, got {catch!r}")
+    from ._fly import fly
+
+    pert = _perturbations(n, errors, seed)
+    ts = jnp.linspace(0.0, t_max, int(round(t_max / save_dt)) + 1)
+    per = jax.jit(jax.vmap(_flight_metrics, in_axes=(0, 0, 0, 0, None, None)), static_argnums=5)
+    out_m, out_f = [], []
+    for i in range(0, n, chunk):
+        size = min(chunk, n - i)
+        pad = chunk - size
+        th = Throw(*(jnp.pad(float(a) + d[i : i + size], (0, pad), mode="edge") for a, d in zip(throw, pert, strict=True)))
+        f = fly(case.model, th, t_max, ts=jnp.broadcast_to(ts, (chunk,) + ts.shape),
+                wind=None if not any(case.wind) else jnp.asarray(case.wind, float), integrator=opts)
+        m, found = per(f.t, f.position, f.state.velocity, f.reached, jnp.asarray(c, float), float(catch_height))
+        out_m.append(np.asarray(m)[:size])
+        out_f.append(np.asarray(found)[:size])
+    return _as_metrics(np.concatenate(out_m), np.concatenate(out_f))
