@@ -30,7 +30,9 @@ Public API:
   :class:`Polar` / :func:`naca0012`, ``models.BladeElement``, :class:`Throw`, :func:`fly` ->
   :class:`Flight`, :func:`summarize`, :func:`load_case` (``jaxboom/data/cases``);
   :func:`aim` -> :class:`AimResult`: the release that comes back to the catch point, with its
-  tolerance table (gradients through the flight);
+  tolerance table (gradients through the flight); :func:`design` -> :class:`DesignResult`:
+  a boomerang's geometry and release optimised for fast catch, time aloft or robust accuracy
+  (:func:`catch_cloud` measures a design on fresh perturbed throws);
 - attitude helpers :func:`quat_from_euler`, :func:`euler_from_quat`, :func:`rotation_matrix`.
 """
 
@@ -41,6 +43,7 @@ from ._batch import simulate_batch
 from ._body import BodyState, Throw
 from ._boomerang import Boomerang
 from ._cases import Case, load_case
+from ._design import DesignMetrics, DesignResult, catch_cloud, design
 from ._fit import FitResult, fit, fit_batch, load_observations, synthetic_observations
 from ._fly import Flight, fly, summarize
 from ._fused import simulate_fast
@@ -68,6 +71,10 @@ __all__ = [
     "summarize",
     "aim",
     "AimResult",
+    "design",
+    "DesignResult",
+    "DesignMetrics",
+    "catch_cloud",
     "Case",
     "load_case",
     "Params",

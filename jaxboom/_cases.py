@@ -37,13 +37,15 @@ import tomllib
 from pathlib import Path
 from typing import NamedTuple
 
+import equinox as eqx
+import jax.numpy as jnp
 import numpy as np
 
 from ._body import Throw
 from ._boomerang import Boomerang
 from ._polar import DATA, Polar
 
-__all__ = ["Case", "load_case", "CASES", "MODEL_FIELDS", "model_builder"]
+__all__ = ["Case", "load_case", "CASES", "MODEL_FIELDS", "model_builder", "Rebuild"]
 
 CASES = {p.stem: p for p in sorted((DATA / "cases").glob("*.toml"))}
 
@@ -375,28 +377,49 @@ def _read(path: Path) -> dict:
             raise ValueError(f"{path}: not valid TOML ({exc})") from None
 
 
-def model_builder(case: Case):
-    """(values, build) for a loaded case: its :data:`MODEL_FIELDS` values, and ``build(values)``.
+class Rebuild(eqx.Module):
+    """A case's model as a function of its :data:`MODEL_FIELDS`: ``rebuild(changes) -> model``.
 
-    ``build(changes)`` returns ``case.model`` (its air and aero options kept) with the boomerang
-    rebuilt from the case file's geometry with ``changes`` ({field: value}, floats or tracers,
-    units of :data:`MODEL_FIELDS`) in place of the file's values: mass properties, disc area and
-    polar follow. Pure JAX in the values, so ``jit``, ``jvp`` and ``grad`` reach them. The
-    geometry comes from ``case.path`` (a changed ``case.model.boomerang`` is not seen).
+    A pytree (the section of the case file is static, the polar and the base values are
+    leaves), so a problem that holds one reuses its compilation across calls. ``changes``
+    ({field: value}, floats or tracers, units of :data:`MODEL_FIELDS`) replace the file's values;
+    mass properties, disc area and polar follow. The air and aero options are ``model``'s.
     """
-    import equinox as eqx
 
+    model: object
+    polar: Polar | None
+    base: dict
+    section: tuple = eqx.field(static=True)
+    name: str = eqx.field(static=True, default="case")
+
+    def __call__(self, changes: dict):
+        bad = set(changes) - set(MODEL_FIELDS)
+        if bad:
+            raise ValueError(f"{self.name}: unknown model field(s) {sorted(bad)}; fields are {sorted(MODEL_FIELDS)}")
+        bm = {k: (np.asarray(v).tolist() if isinstance(v, tuple) else v) for k, v in self.section}
+        boom = _make_boomerang(bm, self.polar, self.base | dict(changes))
+        return eqx.tree_at(lambda m: m.boomerang, self.model, boom)
+
+
+def model_builder(case: Case):
+    """(values, build) for a loaded case: its :data:`MODEL_FIELDS` values, and ``build(changes)``.
+
+    ``build`` (a :class:`Rebuild`) returns ``case.model`` (its air and aero options kept) with
+    the boomerang rebuilt from the case file's geometry with ``changes`` in place of the file's
+    values. Pure JAX in the values, so ``jit``, ``jvp`` and ``grad`` reach them. The geometry
+    comes from ``case.path`` (a changed ``case.model.boomerang`` is not seen).
+    """
     doc = _read(case.path)
     bm, pol = doc["boomerang"], doc.get("polar", {})
     values = _geometry_values(bm, pol)
-    polar = _unscaled_polar(case.path, pol)
-
-    def build(changes: dict):
-        bad = set(changes) - set(MODEL_FIELDS)
-        if bad:
-            raise ValueError(f"{case.name}: unknown model field(s) {sorted(bad)}; fields are {sorted(MODEL_FIELDS)}")
-        return eqx.tree_at(lambda m: m.boomerang, case.model, _make_boomerang(bm, polar, values | dict(changes)))
-
+    section = tuple(sorted((k, tuple(map(tuple, v)) if k == "inertia" else v) for k, v in bm.items()))
+    build = Rebuild(
+        model=case.model,
+        polar=_unscaled_polar(case.path, pol),
+        base={k: jnp.asarray(v, float) for k, v in values.items()},
+        section=section,
+        name=case.name,
+    )
     return values, build
 
 

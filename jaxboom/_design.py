@@ -42,7 +42,7 @@ import numpy as np
 
 from ._aim import AIM_VARIABLES, catch_point
 from ._body import Throw
-from ._cases import MODEL_FIELDS, Case, _make_boomerang, _read, _unscaled_polar, load_case
+from ._cases import MODEL_FIELDS, Case, Rebuild, load_case, model_builder
 from ._checks import check_count, check_scalar, real_array
 from ._options import Integrator, resolve_integrator
 
@@ -106,9 +106,7 @@ def _as_metrics(m, returned) -> DesignMetrics:
 class _Problem(eqx.Module):
     """One design problem as a pytree, so that repeated calls of one shape reuse their compilation."""
 
-    model: object
-    polar: object
-    base: dict
+    rebuild: Rebuild
     throw: Throw
     perturb: Throw | None
     lo: jax.Array
@@ -116,7 +114,6 @@ class _Problem(eqx.Module):
     target: jax.Array
     ts: jax.Array
     wind: jax.Array | None
-    section: tuple = eqx.field(static=True)
     free_model: tuple = eqx.field(static=True)
     free_throw: tuple = eqx.field(static=True)
     t_max: float = eqx.field(static=True)
@@ -128,10 +125,7 @@ class _Problem(eqx.Module):
 
     def build(self, x):
         k = len(self.free_model)
-        changes = {name: x[i] for i, name in enumerate(self.free_model)}
-        bm = {key: (np.asarray(v).tolist() if isinstance(v, tuple) else v) for key, v in self.section}
-        boom = _make_boomerang(bm, self.polar, self.base | changes)
-        model = eqx.tree_at(lambda m: m.boomerang, self.model, boom)
+        model = self.rebuild({name: x[i] for i, name in enumerate(self.free_model)})
         throw = self.throw.replace(**{name: x[k + i] for i, name in enumerate(self.free_throw)})
         return model, throw
 
@@ -146,8 +140,15 @@ class _Problem(eqx.Module):
         else:
             n = self.perturb.speed.shape[0]
             throw = Throw(*(a + d for a, d in zip(throw, self.perturb, strict=True)))
-        f = fly(model, throw, self.t_max, ts=jnp.broadcast_to(self.ts, (n,) + self.ts.shape), wind=self.wind,
-                integrator=self.integrator, devices=1)
+        f = fly(
+            model,
+            throw,
+            self.t_max,
+            ts=jnp.broadcast_to(self.ts, (n,) + self.ts.shape),
+            wind=self.wind,
+            integrator=self.integrator,
+            devices=1,
+        )
         per = jax.vmap(_flight_metrics, in_axes=(0, 0, 0, 0, None, None))
         return per(f.t, f.position, f.state.velocity, f.reached, self.target, self.catch_height)
 
@@ -164,11 +165,6 @@ def _metrics_and_jac(prob: _Problem, s):
     return m, found, jac
 
 
-@eqx.filter_jit
-def _metrics_only(prob: _Problem, x):
-    return prob.metrics(x)
-
-
 class DesignResult(NamedTuple):
     """What :func:`design` found.
 
@@ -182,8 +178,10 @@ class DesignResult(NamedTuple):
         objective_start: the objective at the start.
         metrics: :class:`DesignMetrics` of the result's flights (numpy; one row per throw).
         metrics_start: the same at the start.
-        feasible: the result returns (penalties zero, every flight, or 95% of a cloud, coming
-            down through catch height after its far point).
+        feasible: the result returns: penalties zero, and every flight coming down through catch
+            height after its far point (a cloud: 95% of its flights, or as many as at the start
+            if fewer, but at least half). A step that returns less often than the start (or 95%)
+            is rejected and halved back.
         iterations: Adam steps taken.
         history: (objective, penalty) at every iterate, start first.
         message: plain words.
@@ -257,9 +255,7 @@ def _check_free(free, bounds, values: dict, throw: Throw):
 def _perturbations(n: int, errors: dict, seed: int) -> Throw:
     rng = np.random.default_rng(seed)
     cols = {k: rng.standard_normal(n) * float(errors.get(k, 0.0)) for k in THROW_ERRORS}
-    return Throw(
-        **{k: jnp.asarray(v) for k, v in cols.items()}, height=jnp.zeros(n), blade_angle=jnp.zeros(n)
-    )
+    return Throw(**{k: jnp.asarray(v) for k, v in cols.items()}, height=jnp.zeros(n), blade_angle=jnp.zeros(n))
 
 
 def _check_errors(who: str, errors) -> dict:
@@ -278,13 +274,6 @@ def _resolve_case(who: str, case) -> Case:
     if isinstance(case, (str, Path)):
         return load_case(case)
     raise TypeError(f"{who}: case must be a jaxboom.Case, a case name or a .toml path, got {type(case).__name__}")
-
-
-def _section(case: Case) -> tuple[tuple, object]:
-    doc = _read(case.path)
-    bm = doc["boomerang"]
-    items = tuple(sorted((k, tuple(map(tuple, v)) if k == "inertia" else v) for k, v in bm.items()))
-    return items, doc.get("polar", {})
 
 
 def x0_of(values: dict, throw: Throw, order) -> np.ndarray:
@@ -315,7 +304,7 @@ def design(
     catch_height: float = 1.5,
     return_radius: float = 2.0,
     min_range: float | None = None,
-    min_height: float = 1.0,
+    min_height: float = 0.5,
     n_throws: int | None = None,
     throw_errors: dict | None = None,
     seed: int = 0,
@@ -346,7 +335,8 @@ def design(
             (at least 5% of the mass per blade pair), release variables as in :func:`jaxboom.aim`.
         throw: the starting release (default the case's).
         catch: the catch point (x, y), m. catch_height: m.
-        return_radius: m; a catch farther than this from ``catch`` is penalised.
+        return_radius: m; a catch farther than this from ``catch`` is penalised (not for
+            ``"accuracy"``, whose objective is that distance).
         min_range: m; a flight that does not go this far out is penalised (default for
             ``"fast_catch"``: the starting flight's range, so that it cannot come back sooner by
             going less far; the event's line is 20 m. Else none).
@@ -395,15 +385,18 @@ def design(
     if not isinstance(throw, Throw):
         raise TypeError(f"design: throw must be a jaxboom.Throw, got {type(throw).__name__}")
     throw = throw.validate()
-    opts = resolve_integrator("design", integrator, loose=dict(rtol=rtol, atol=atol), units="si", default_method="dopri5")
-    section, pol = _section(case)
-    from ._cases import _geometry_values
-
-    values = _geometry_values(dict(section), pol)
+    opts = resolve_integrator(
+        "design", integrator, loose=dict(rtol=rtol, atol=atol), units="si", default_method="dopri5"
+    )
+    values, rebuild = model_builder(case)
     model_free, throw_free, box = _check_free(free, bounds, values, throw)
     steps = check_count("design", "steps", steps)
-    for name, v in (("learning_rate", learning_rate), ("penalty", penalty), ("return_radius", return_radius),
-                    ("save_dt", save_dt)):
+    for name, v in (
+        ("learning_rate", learning_rate),
+        ("penalty", penalty),
+        ("return_radius", return_radius),
+        ("save_dt", save_dt),
+    ):
         check_scalar("design", name, v, lo=0.0)
     check_scalar("design", "catch_height", catch_height)
     if min_range is not None:
@@ -423,9 +416,7 @@ def design(
     lo = jnp.asarray([box[k][0] for k in order])
     hi = jnp.asarray([box[k][1] for k in order])
     prob = _Problem(
-        model=case.model,
-        polar=_unscaled_polar(case.path, pol),
-        base={k: jnp.asarray(v, float) for k, v in values.items()},
+        rebuild=rebuild,
         throw=Throw(*(jnp.asarray(v, float) for v in throw)),
         perturb=None if n_throws == 1 else _perturbations(n_throws, errors, seed),
         lo=lo,
@@ -433,7 +424,6 @@ def design(
         target=jnp.asarray(c, float),
         ts=jnp.linspace(0.0, t_max, int(round(t_max / save_dt)) + 1),
         wind=None if not any(case.wind) else jnp.asarray(case.wind, float),
-        section=section,
         free_model=model_free,
         free_throw=throw_free,
         t_max=float(t_max),
@@ -441,15 +431,18 @@ def design(
         catch_height=float(catch_height),
     )
     kind = objective if isinstance(objective, str) else None
+    x0 = x0_of(values, throw, order)
+    s = jnp.asarray(_s_of(x0, lo, hi))
+    first = _metrics_and_jac(prob, s)
     if min_range is None and kind == "fast_catch":
-        m0, _ = _metrics_only(prob, prob.to_x(jnp.asarray(_s_of(x0_of(values, throw, order), lo, hi))))
-        min_range = 0.999 * float(np.min(np.asarray(m0)[:, 4]))
+        min_range = 0.999 * float(np.min(np.asarray(first[0])[:, 4]))
     min_r = None if min_range is None else float(min_range)
 
     def total(m_arr, returned):
         m = _as_metrics(m_arr, returned)
         obj = _builtin(kind, m) if kind else jnp.asarray(objective(m), float).reshape(())
-        pen = jnp.mean(jax.nn.relu(m.catch_error_m - return_radius) ** 2)
+        # the accuracy objective is the catch distance itself: no return-radius penalty there
+        pen = 0.0 if kind == "accuracy" else jnp.mean(jax.nn.relu(m.catch_error_m - return_radius) ** 2)
         if min_r is not None:
             pen = pen + jnp.mean(jax.nn.relu(min_r - m.range_m) ** 2)
         pen = pen + jnp.mean(jax.nn.relu(min_height - m.low_m) ** 2)
@@ -457,29 +450,32 @@ def design(
 
     value_grad = jax.jit(jax.value_and_grad(total, has_aux=True))
 
-    x0 = x0_of(values, throw, order)
-    s = jnp.asarray(_s_of(x0, lo, hi))
     opt = optax.adam(learning_rate)
     state = opt.init(s)
     need = 1.0 if n_throws == 1 else 0.95
     history, best, start = [], None, None
-    s_good, halvings = None, 0
+    s_good, halvings, keep = None, 0, need
     for it in range(steps + 1):
-        m, found, jac = _metrics_and_jac(prob, s)
+        m, found, jac = first if it == 0 else _metrics_and_jac(prob, s)
         (tot, (obj, pen)), dm = value_grad(m, found)
         obj, pen, tot = float(obj), float(pen), float(tot)
         frac_ret = float(np.mean(np.asarray(found)))
-        ok = math.isfinite(tot) and frac_ret >= need
         if start is None:
             if not math.isfinite(tot):
                 raise ValueError("design: the starting flight gives a non-finite objective; check the case and throw")
-            start = (np.asarray(s), obj, pen, tot, pen == 0.0 and ok, np.asarray(m), np.asarray(found))
+            keep = min(need, frac_ret)  # steps must return as often as the start did (or 95% of a cloud)
+        ok = math.isfinite(tot) and frac_ret >= keep
+        feas = ok and pen == 0.0 and frac_ret >= min(need, max(keep, 0.5))
+        if start is None:
+            start = (np.asarray(s), obj, pen, tot, feas, np.asarray(m), np.asarray(found))
         history.append((obj, pen))
         if progress:
-            print(f"design step {it:3d}: objective {obj:.5g}, penalty {pen:.3g}, returned {frac_ret:.0%}"
-                  + ("" if ok or s_good is None else ", rejected: halving the step"))
+            print(
+                f"design step {it:3d}: objective {obj:.5g}, penalty {pen:.3g}, returned {frac_ret:.0%}"
+                + ("" if ok or s_good is None else ", rejected: halving the step")
+            )
         if ok or s_good is None:
-            entry = (np.asarray(s), obj, pen, tot, pen == 0.0 and ok, np.asarray(m), np.asarray(found))
+            entry = (np.asarray(s), obj, pen, tot, feas, np.asarray(m), np.asarray(found))
             if best is None or (entry[4], -(obj if entry[4] else tot)) > (best[4], -(best[1] if best[4] else best[3])):
                 best = entry
         if it == steps:
@@ -510,8 +506,9 @@ def design(
         msg = f"objective {start[1]:.4g} -> {best[1]:.4g} {unit}".rstrip() + f" in {len(history) - 1} steps, returning"
     else:
         msg = "no iterate met the constraints (return radius, range, returned flights); the least penalised is returned"
-    return DesignResult(designed, named, x_start, best[1], start[1], m_best, m_start, bool(best[4]),
-                        len(history) - 1, history, msg)
+    return DesignResult(
+        designed, named, x_start, best[1], start[1], m_best, m_start, bool(best[4]), len(history) - 1, history, msg
+    )
 
 
 def catch_cloud(
@@ -555,8 +552,9 @@ def catch_cloud(
         raise TypeError(f"catch_cloud: throw must be a jaxboom.Throw, got {type(throw).__name__}")
     throw = throw.validate()
     errors = _check_errors("catch_cloud", THROW_ERRORS if throw_errors is None else throw_errors)
-    opts = resolve_integrator("catch_cloud", integrator, loose=dict(rtol=rtol, atol=atol), units="si",
-                              default_method="dopri5")
+    opts = resolve_integrator(
+        "catch_cloud", integrator, loose=dict(rtol=rtol, atol=atol), units="si", default_method="dopri5"
+    )
     t_max = float(case.t_max) if t_max is None else t_max
     check_scalar("catch_cloud", "t_max", t_max, lo=0.0)
     check_scalar("catch_cloud", "save_dt", save_dt, lo=0.0)
@@ -572,9 +570,17 @@ def catch_cloud(
     for i in range(0, n, chunk):
         size = min(chunk, n - i)
         pad = chunk - size
-        th = Throw(*(jnp.pad(float(a) + d[i : i + size], (0, pad), mode="edge") for a, d in zip(throw, pert, strict=True)))
-        f = fly(case.model, th, t_max, ts=jnp.broadcast_to(ts, (chunk,) + ts.shape),
-                wind=None if not any(case.wind) else jnp.asarray(case.wind, float), integrator=opts)
+        th = Throw(
+            *(jnp.pad(float(a) + d[i : i + size], (0, pad), mode="edge") for a, d in zip(throw, pert, strict=True))
+        )
+        f = fly(
+            case.model,
+            th,
+            t_max,
+            ts=jnp.broadcast_to(ts, (chunk,) + ts.shape),
+            wind=None if not any(case.wind) else jnp.asarray(case.wind, float),
+            integrator=opts,
+        )
         m, found = per(f.t, f.position, f.state.velocity, f.reached, jnp.asarray(c, float), float(catch_height))
         out_m.append(np.asarray(m)[:size])
         out_f.append(np.asarray(found)[:size])

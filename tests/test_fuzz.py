@@ -67,6 +67,7 @@ _TRIPWIRES = (
     ("jaxboom._fit", "_core_batch_jit"),
     ("jaxboom._aim", "_solve"),
     ("jaxboom._aim", "_catch_and_jac"),
+    ("jaxboom._design", "_metrics_and_jac"),
     ("jaxboom._sweep", "run_chunk"),
     ("jaxboom._sweep", "_write_table"),
 )
@@ -1698,6 +1699,125 @@ def _(v):
     jb.aim(M(), T(), max_iter=v)
 
 
+# ---- design, catch_cloud -----------------------------------------------------------------------------
+
+
+@bad("design", "case not a Case, a case name or a path", listed([None, 3, {"mass": 0.1}, 2.5]), ("case",))
+def _(v):
+    jb.design(v)
+
+
+@bad("design", "no packaged case and no file of that name", listed(["nope", "quad_typo.toml"]), lambda v: (v,),
+     exc=(FileNotFoundError,))
+def _(v):
+    jb.design(v)
+
+
+@bad("design", "objective unknown or not callable", listed(["fastest", "accurate", 3, None]), ("objective",))
+def _(v):
+    jb.design(CASE(), objective=v)
+
+
+@bad(
+    "design",
+    "free names nothing, an unknown or a repeated field",
+    listed([(), ("bogus",), ("pitch", "pitch"), ("height",), ("n_blades",), 3, None, "pitch"]),
+    ("free",),
+)
+def _(v):
+    jb.design(CASE(), free=v)
+
+
+@bad(
+    "design",
+    "bounds not a table of (lo, hi) pairs",
+    listed([[1, 2], "pitch", {"pitch": 5.0}, {"pitch": (1.0, 2.0, 3.0)}, {"pitch": (math.nan, 3.0)},
+            {"pitch": (3.0, -3.0)}, {"pitch": (-1.0, math.inf)}]),
+    ("bounds",),
+)
+def _(v):
+    jb.design(CASE(), free=("pitch", "speed"), bounds=v)
+
+
+@bad("design", "bounds for a field that is not free", listed(["coning", "spin"]), lambda v: (v,))
+def _(v):
+    jb.design(CASE(), free=("pitch", "speed"), bounds={v: (0.0, 1.0)})
+
+
+@bad("design", "a start outside its bounds", listed([("pitch", (5.0, 6.0)), ("speed", (30.0, 35.0))]),
+     lambda v: (v[0],))
+def _(v):
+    jb.design(CASE(), free=("pitch", "speed"), bounds={v[0]: v[1]})
+
+
+@bad("design", "throw not a Throw, or out of range", listed([{"speed": 20.0}, "vee", -1.0]),
+     lambda v: ("Throw.speed",) if isinstance(v, float) else ("throw",))
+def _(v):
+    jb.design(CASE(), throw=v if not isinstance(v, float) else T().replace(speed=v))
+
+
+@bad("design", "steps or n_throws not a positive integer", st.tuples(listed(["steps", "n_throws"]), NOT_AN_INT),
+     lambda v: (v[0],))
+def _(v):
+    if v[1] is None and v[0] == "n_throws":  # None is n_throws' default
+        v = (v[0], "3")
+    jb.design(CASE(), **{v[0]: v[1]})
+
+
+@bad(
+    "design",
+    "learning_rate, penalty, return_radius, save_dt or t_max non-positive, NaN or not a number",
+    st.tuples(listed(["learning_rate", "penalty", "return_radius", "save_dt", "t_max"]),
+              st.one_of(non_positive(), NONFINITE, listed(["x", None]))),
+    lambda v: (v[0],),
+)
+def _(v):
+    if v[1] is None and v[0] == "t_max":  # None is t_max's default
+        v = (v[0], "x")
+    jb.design(CASE(), **{v[0]: v[1]})
+
+
+@bad("design", "min_range or min_height negative or NaN",
+     st.tuples(listed(["min_range", "min_height"]), st.one_of(negative(), NONFINITE)), lambda v: (v[0],))
+def _(v):
+    jb.design(CASE(), **{v[0]: v[1]})
+
+
+@bad("design", "catch point of the wrong shape, NaN or not numbers",
+     listed([(0.0, 0.0, 0.0), (1.0,), (math.nan, 0.0), "ab", None]), ("catch",))
+def _(v):
+    jb.design(CASE(), catch=v)
+
+
+@bad(
+    "design",
+    "throw_errors not a table of standard deviations",
+    listed([3, [1.0], {"bogus": 1.0}, {"height": 0.1}, {"speed": -1.0}, {"spin": math.nan}, {"speed": "x"}]),
+    ("throw_errors",),
+)
+def _(v):
+    jb.design(CASE(), objective="accuracy", throw_errors=v)
+
+
+@bad("catch_cloud", "case not a Case, a case name or a path", listed([None, 3, 2.5]), ("case",))
+def _(v):
+    jb.catch_cloud(v)
+
+
+@bad("catch_cloud", "n or chunk not a positive integer", st.tuples(listed(["n", "chunk"]), NOT_AN_INT),
+     lambda v: (v[0],))
+def _(v):
+    jb.catch_cloud(CASE(), **{v[0]: v[1]})
+
+
+@bad("catch_cloud", "throw_errors, catch or t_max bad",
+     listed([("throw_errors", {"bogus": 1.0}), ("throw_errors", {"speed": -1.0}), ("catch", (1.0,)),
+             ("catch", (math.nan, 0.0)), ("t_max", -1.0), ("t_max", math.nan), ("save_dt", 0.0)]),
+     lambda v: (v[0],))
+def _(v):
+    jb.catch_cloud(CASE(), **{v[0]: v[1]})
+
+
 @bad("aim", "flight tolerance zero, NaN or above 1", listed([0.0, math.nan, 2.0, -1e-6]), ("rtol",))
 def _(v):
     jb.aim(M(), T(), rtol=v)
@@ -2595,6 +2715,9 @@ CONTRACT = {
     "load_observations": "`ValueError` naming the file (and the row or column); `FileNotFoundError` for a missing file",
     "fly": "`ValueError`/`TypeError` naming the argument and its range, before the engine compiles",
     "aim": "`ValueError`/`TypeError` naming the argument, before the first flight",
+    "design": "`ValueError`/`TypeError` naming the argument or field (`FileNotFoundError` for an unknown case), "
+    "before the first flight",
+    "catch_cloud": "`ValueError`/`TypeError` naming the argument, before the first flight",
     "trajectory_si": "`ValueError`/`TypeError` naming the argument",
     "flight_summary": "`ValueError`/`TypeError` naming the argument",
     "summarize": "`ValueError`/`TypeError` naming the argument",
@@ -2661,6 +2784,10 @@ def test_every_public_entry_point_is_driven_or_listed():
         "summarize": "summarize",
         "aim": "aim",
         "AimResult": "aim",
+        "design": "design",
+        "DesignResult": "design",
+        "DesignMetrics": "design",
+        "catch_cloud": "catch_cloud",
         "Case": "load_case (TOML)",
         "load_case": "load_case (TOML)",
         "Params": "Params",
