@@ -25,7 +25,9 @@ Public API:
 - :func:`flight_summary`: closest return, top height, final speeds;
 - :func:`fit`, :func:`fit_batch` -> :class:`FitResult`: coefficients from observed positions
   (optax L-BFGS, Adam, or Levenberg-Marquardt), with Gauss-Newton standard errors;
-  :func:`synthetic_observations`, :func:`load_observations`;
+  :func:`synthetic_observations`, :func:`load_observations`; :func:`fit_track` -> :class:`TrackFit`
+  (also ``fit(case, throw, t_s, xyz_m)``): the release and chosen fields of any body model from
+  a flight tracked in metres, with :func:`load_track` and :func:`synthetic_track`;
 - the general blade-element model (SI units): :class:`Boomerang` (geometry as data),
   :class:`Polar` / :func:`naca0012`, ``models.BladeElement``, :class:`Throw`, :func:`fly` ->
   :class:`Flight`, :func:`summarize`, :func:`load_case` (``jaxboom/data/cases``);
@@ -57,6 +59,7 @@ from ._rigid_body import Loads, rigid_body_rhs
 from ._simulate import Status, Trajectory, simulate
 from ._state import State
 from ._sweep import load_spec, sweep
+from ._track import TrackFit, fit_track, load_track, synthetic_track
 
 __version__ = "0.1.0"
 
@@ -98,6 +101,10 @@ __all__ = [
     "fit",
     "fit_batch",
     "FitResult",
+    "fit_track",
+    "TrackFit",
+    "load_track",
+    "synthetic_track",
     "synthetic_observations",
     "load_observations",
     "flight_summary",

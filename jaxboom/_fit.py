@@ -304,7 +304,9 @@ def _run_lm(problem, z0, data, max_iter, gtol, ftol):
     differentiated flight is compiled): each iteration evaluates the trial point, accepts or
     rejects it, and proposes the next. It stops when the Gauss-Newton model predicts a relative
     decrease of the objective below ``ftol``, the gradient is below ``gtol``, or the step is
-    negligible. Returns the Jacobian dr/dz at the solution for the covariance.
+    negligible. A rejected step raises the damping, which shrinks the predicted decrease, so on
+    a plateau where the flights' integration noise rejects every step it stops too. Returns the
+    Jacobian dr/dz at the solution for the covariance.
     """
     r_shape = jax.eval_shape(lambda z: problem.residuals(z, data), z0).shape
     n = r_shape[0]
@@ -328,7 +330,10 @@ def _run_lm(problem, z0, data, max_iter, gtol, ftol):
         d = jnp.diag(jtj)
         step = -jnp.linalg.solve(jtj + lam * jnp.diag(jnp.maximum(d, 1e-12 * jnp.max(d))), g)
         pred = (-(g @ step) - 0.5 * step @ (jtj @ step)) / n  # predicted decrease of 1/2 mean r^2
-        small_pred = better & (pred <= ftol * f_now)
+        # no decrease worth a step left: the last accepted step gained less than ftol, or the
+        # model predicts less (after a rejected step has raised the damping: a plateau of the
+        # flights' integration noise)
+        small_pred = (pred <= ftol * f_now) | (better & ~c["first"] & (f_old - f_new <= ftol * f_old))
         small_grad = jnp.max(jnp.abs(g)) / n < gtol
         small_step = jnp.max(jnp.abs(step)) < _step_tol(z) * (1 + jnp.max(jnp.abs(z)))
         failed_start = c["first"] & ~better
@@ -429,7 +434,10 @@ def _run_lm_lanes(problem, z0, data, max_iter, gtol, ftol):
         A = jtj + jax.vmap(jnp.diag)(damp)
         step = -jnp.linalg.solve(A, g[..., None])[..., 0]
         pred = (-jnp.sum(g * step, 1) - 0.5 * jnp.einsum("bi,bij,bj->b", step, jtj, step)) / n
-        small_pred = better & (pred <= ftol * f_now)
+        # no decrease worth a step left: the last accepted step gained less than ftol, or the
+        # model predicts less (after a rejected step has raised the damping: a plateau of the
+        # flights' integration noise)
+        small_pred = (pred <= ftol * f_now) | (better & ~c["first"] & (f_old - f_new <= ftol * f_old))
         small_grad = jnp.max(jnp.abs(g), axis=1) / n < gtol
         small_step = jnp.max(jnp.abs(step), axis=1) < _step_tol(z) * (1 + jnp.max(jnp.abs(z), axis=1))
         failed_start = c["first"] & ~better
@@ -692,7 +700,7 @@ def fit(
     ts,
     positions,
     *,
-    fields: Sequence[str] = ("cx0", "cx1", "cy1"),
+    fields: Sequence[str] | None = None,
     model="averaged",
     sigma=None,
     optimizer: str = "lm",
@@ -709,6 +717,13 @@ def fit(
 ) -> FitResult:
     """Fit Params fields to observed centre-of-mass positions (see the module docstring).
 
+    With a case in place of ``params0`` (a :class:`jaxboom.Case`, a case name or a path) it
+    fits a **tracked flight in metres** instead: ``fit(case, throw, t_s, xyz_m, fields=...)`` is
+    :func:`jaxboom.fit_track` (``state0`` is the first-guess :class:`jaxboom.Throw`, or None for
+    the case's; ``fields`` default :data:`jaxboom._track.TRACK_FIELDS`: the release, its
+    position and time offsets, ``cl_scale`` and ``cd_scale``), and returns a
+    :class:`jaxboom.TrackFit`.
+
     Minimises 1/2 mean(r^2), r = (X(t; theta) - y) / sigma over the fitted fields theta, X the
     flown centre of mass (units of l) at the observation times. Positive fields are fitted in
     log, ``eps`` in logit, so the constraints hold. The standard errors are Gauss-Newton's at
@@ -720,8 +735,9 @@ def fit(
             share the fitted fields (``ts`` and ``positions`` then have a leading axis F too).
         ts: observation times (n,) or (F, n), dimensionless tau >= 0, within the flight.
         positions: observed (X1, Y1, Z1), shape ts.shape + (3,).
-        fields: names of the fitted :class:`Params` fields (``fit=`` is the deprecated old
-            name of this argument: it still works, with a ``DeprecationWarning``).
+        fields: names of the fitted :class:`Params` fields (default cx0, cx1, cy1; ``fit=`` is
+            the deprecated old name of this argument: it still works, with a
+            ``DeprecationWarning``).
         model: any :func:`jaxboom.simulate` model.
         sigma: position noise (scalar or broadcastable to ``positions``); estimated from the
             residuals when None.
@@ -765,6 +781,37 @@ def fit(
         >>> bool(res.converged), round(float(res.params.cy1), 2), round(float(res.stderr["cy1"]), 2)
         (True, 4.96, 0.08)
     """
+    from ._cases import Case
+
+    if isinstance(params0, (Case, str, pathlib.Path)):  # a tracked flight in metres (issue 13)
+        from ._track import TRACK_FIELDS, fit_track
+
+        for name, v, default in (
+            ("optimizer", optimizer, "lm"),
+            ("model", model, "averaged"),
+            ("engine", engine, "fused"),
+            ("method", method, None),
+            ("max_steps", max_steps, None),
+            ("fit", fit, None),
+        ):
+            if v != default:
+                raise ValueError(
+                    f"fit: {name}= applies to Params fits; a tracked-flight fit (a case) takes "
+                    "fields, sigma, max_iter, gtol, ftol, rtol, atol and integrator"
+                )
+        kw = dict(
+            throw=state0,
+            sigma=sigma,
+            max_iter=max_iter,
+            rtol=rtol,
+            atol=atol,
+            integrator=integrator,
+        )
+        kw |= {} if gtol == 1e-10 else dict(gtol=gtol)  # fit_track's own defaults unless given
+        kw |= {} if ftol == 1e-12 else dict(ftol=ftol)
+        return fit_track(params0, ts, positions, fields=TRACK_FIELDS if fields is None else fields, **kw)
+    if fields is None and fit is None:
+        fields = ("cx0", "cx1", "cy1")
     opts = _options("fit", locals())
     return _setup_and_run("fit", params0, state0, ts, positions, None, opts)
 
@@ -773,7 +820,9 @@ def _options(who: str, args: dict) -> _FitOptions:
     """The :class:`_FitOptions` of a :func:`fit`/:func:`fit_batch` call (its ``locals()``)."""
     fields = args["fields"]
     if args["fit"] is not None:
-        given_fields = not (isinstance(fields, (tuple, list)) and tuple(fields) == ("cx0", "cx1", "cy1"))
+        given_fields = fields is not None and not (
+            isinstance(fields, (tuple, list)) and tuple(fields) == ("cx0", "cx1", "cy1")
+        )
         if given_fields:  # fields= differs from its default: both were given
             raise ValueError(f"{who}: give the fitted fields as fields= only (fit= is its deprecated old name)")
         warnings.warn(

@@ -88,6 +88,7 @@ class TrackFit(NamedTuple):
         condition: condition number of the correlation matrix.
         residuals_m: (n, 3) fitted minus observed, m.
         message: plain words, with the fields that are not identifiable.
+        loss_history: 1/2 mean(r^2) at every iteration (r in units of sigma, or m).
     """
 
     case: Case
@@ -106,6 +107,7 @@ class TrackFit(NamedTuple):
     condition: float
     residuals_m: np.ndarray
     message: str
+    loss_history: np.ndarray
 
     def table(self) -> str:
         """Estimates, standard errors and identifiability, one row per field."""
@@ -125,7 +127,10 @@ def _hermite(grid_dt, P, V, tau):
     s2, s3 = s * s, s * s * s
     h00, h10, h01, h11 = 2 * s3 - 3 * s2 + 1, s3 - 2 * s2 + s, -2 * s3 + 3 * s2, s3 - s2
     return (
-        h00[:, None] * P[j] + (h10 * grid_dt)[:, None] * V[j] + h01[:, None] * P[j + 1] + (h11 * grid_dt)[:, None] * V[j + 1]
+        h00[:, None] * P[j]
+        + (h10 * grid_dt)[:, None] * V[j]
+        + h01[:, None] * P[j + 1]
+        + (h11 * grid_dt)[:, None] * V[j + 1]
     )
 
 
@@ -177,7 +182,7 @@ def _solve(prob: _TrackProblem, z0, max_iter: int, gtol: float, ftol: float):
     from ._fit import _floor, _run_lm
 
     z, k, hist, converged, r, jac = _run_lm(prob, z0, None, max_iter, gtol, _floor(ftol, z0))
-    return z, k, converged, r, jac
+    return z, k, converged, r, jac, hist
 
 
 def _check_track(who, t_s, xyz_m):
@@ -205,7 +210,7 @@ def fit_track(
     sigma: float | None = None,
     max_iter: int = 50,
     gtol: float = 1e-12,
-    ftol: float = 1e-10,
+    ftol: float | None = None,
     save_dt: float = 0.01,
     rtol: float | None = None,
     atol: float | None = None,
@@ -224,7 +229,10 @@ def fit_track(
         offset: the first guess (x_offset m, y_offset m, t_offset s); default the first frame's
             horizontal position and time (the tracker starts at the release).
         sigma: the tracking noise, m (default: estimated from the residuals).
-        max_iter, gtol, ftol: Levenberg-Marquardt's limits (as in :func:`jaxboom.fit`).
+        max_iter, gtol, ftol: Levenberg-Marquardt's limits (as in :func:`jaxboom.fit`): it stops
+            when the relative decrease of the loss, predicted or last gained, is below ``ftol``.
+            Default 0.01 / (3 n): chi^2 would fall by less than 0.01, so the estimates are
+            within about 0.1 standard errors of the optimum (finer is integration noise).
         save_dt: s between the flight's dense saves.
         rtol, atol, integrator: the flights' tolerances (as in :func:`jaxboom.fly`).
 
@@ -259,15 +267,20 @@ def fit_track(
         offset = (float(p[0, 0]), float(p[0, 1]), float(t[0]))
     off = real_array("fit_track", "offset", offset)
     if off.shape != (3,) or not np.all(np.isfinite(off)):
-        raise ValueError(f"fit_track: offset must be (x_offset m, y_offset m, t_offset s), 3 finite numbers, got {offset!r}")
+        raise ValueError(
+            f"fit_track: offset must be (x_offset m, y_offset m, t_offset s), 3 finite numbers, got {offset!r}"
+        )
     if sigma is not None:
         check_scalar("fit_track", "sigma", sigma, lo=0.0)
     max_iter = check_count("fit_track", "max_iter", max_iter)
     check_scalar("fit_track", "save_dt", save_dt, lo=0.0)
     check_scalar("fit_track", "gtol", gtol, lo=0.0, lo_open=False)
+    if ftol is None:
+        ftol = 0.01 / (3 * t.shape[0])
     check_scalar("fit_track", "ftol", ftol, lo=0.0, lo_open=False)
-    opts = resolve_integrator("fit_track", integrator, loose=dict(rtol=rtol, atol=atol), units="si",
-                              default_method="dopri5")
+    opts = resolve_integrator(
+        "fit_track", integrator, loose=dict(rtol=rtol, atol=atol), units="si", default_method="dopri5"
+    )
     values, rebuild = model_builder(case)
     start = {"x_offset": off[0], "y_offset": off[1], "t_offset": off[2]}
     start |= {k: float(getattr(throw, k)) for k in _THROW_KEYS}
@@ -290,7 +303,7 @@ def fit_track(
         integrator=opts,
     )
     z0 = jnp.zeros(len(fields))
-    z, k, converged, r, jac = _solve(prob, z0, max_iter, float(gtol), float(ftol))
+    z, k, converged, r, jac, hist = _solve(prob, z0, max_iter, float(gtol), float(ftol))
     z, r, jac = np.asarray(z), np.asarray(r), np.asarray(jac)
     if not (np.all(np.isfinite(r)) and np.all(np.isfinite(jac))):
         raise ValueError("fit_track: the first guess gives a non-finite track; check the case, throw and offset")
@@ -339,6 +352,7 @@ def fit_track(
         condition=cond,
         residuals_m=resid,
         message=msg,
+        loss_history=np.asarray(hist)[: int(k)],
     )
 
 
