@@ -304,7 +304,7 @@ def design(
     catch_height: float = 1.5,
     return_radius: float = 2.0,
     min_range: float | None = None,
-    min_height: float = 0.5,
+    min_height: float = 1.0,
     n_throws: int | None = None,
     throw_errors: dict | None = None,
     seed: int = 0,

@@ -781,9 +781,10 @@ def fit(
         >>> bool(res.converged), round(float(res.params.cy1), 2), round(float(res.stderr["cy1"]), 2)
         (True, 4.96, 0.08)
     """
-    from ._cases import Case
+    from ._cases import CASES, Case
 
-    if isinstance(params0, (Case, str, pathlib.Path)):  # a tracked flight in metres (issue 13)
+    named = isinstance(params0, str) and (params0 in CASES or params0.endswith(".toml"))
+    if isinstance(params0, (Case, pathlib.Path)) or named:  # a tracked flight in metres (issue 13)
         from ._track import TRACK_FIELDS, fit_track
 
         for name, v, default in (

@@ -425,5 +425,7 @@ def load_track(path) -> tuple[np.ndarray, np.ndarray]:
     if not rows:
         raise ValueError(f"{path}: no rows")
     a = np.asarray(rows)
-    t, p = _check_track("load_track", a[:, 0], a[:, 1:])
-    return t, p
+    try:
+        return _check_track("load_track", a[:, 0], a[:, 1:])
+    except ValueError as exc:
+        raise ValueError(f"{path}: {exc}") from None

@@ -110,6 +110,76 @@ def _paper(args: argparse.Namespace) -> int:
     return 0 if all(int(s.status) in (0, 1) for s, _ in summaries.values()) else 1
 
 
+def _fit_track_cli(args: argparse.Namespace) -> int:
+    """``jaxboom fit TRACK.csv --case/--preset``: a flight tracked in metres (t_s, x_m, y_m, z_m)."""
+    import numpy as np
+
+    from ._cases import load_case
+    from ._fly import fly
+    from ._track import TRACK_FIELDS, fit_track, load_track
+
+    t, p = load_track(args.data)
+    case = load_case(args.case or args.preset)
+    fields = TRACK_FIELDS if args.fit is None else tuple(f.strip() for f in args.fit.split(",") if f.strip())
+    print(f"fitting {', '.join(fields)} of {case.name} to {len(t)} tracked positions from {args.data} ...", flush=True)
+    t0 = time.perf_counter()
+    res = fit_track(case, t, p, fields=fields, sigma=args.sigma, max_iter=args.max_iter)
+    print(f"{res.message} ({time.perf_counter() - t0:.1f} s)")
+    print(res.table())
+    print(f"tracking noise {'(given)' if args.sigma else '(estimated)'}: {res.sigma_m:.4g} m")
+    out = pathlib.Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    summary = dict(
+        case=case.name,
+        fields=list(res.fields),
+        values=res.values,
+        stderr=res.stderr,
+        identifiable=res.identifiable,
+        correlation=np.asarray(res.correlation).tolist(),
+        rms_m=res.rms_m,
+        sigma_m=res.sigma_m,
+        converged=res.converged,
+        n_steps=res.n_steps,
+        message=res.message,
+    )
+    (out / "fit.json").write_text(json.dumps(summary, indent=1))
+    from .plotting import have_matplotlib, new_figure
+
+    if not have_matplotlib():
+        print("figure skipped: matplotlib is not installed (pip install 'jaxboom[plot]')")
+        return 0 if res.converged else 1
+    span = float(t[-1] - res.offset[2])
+    dense = np.linspace(0.0, span, int(span * 100) + 2)
+    f = fly(res.case.model, res.case.throw, span, ts=dense)
+    ok = np.asarray(f.reached)
+    q = np.asarray(f.position)[ok] + np.array([res.offset[0], res.offset[1], 0.0])
+    fig = new_figure(figsize=(14, 4.8), layout="constrained")
+    ax = fig.subplots(1, 3)
+    ax[0].plot(p[:, 1], p[:, 0], ".", ms=3, color="k", alpha=0.5, label="tracked")
+    ax[0].plot(q[:, 1], q[:, 0], color="tab:red", label="fitted")
+    ax[0].invert_xaxis()
+    ax[0].set_aspect("equal", adjustable="datalim")
+    ax[0].set_xlabel("y, left (m)")
+    ax[0].set_ylabel("x, forward (m)")
+    ax[0].set_title("top view")
+    ax[1].plot(t, p[:, 2], ".", ms=3, color="k", alpha=0.5, label="tracked")
+    ax[1].plot(np.asarray(f.t)[ok] + res.offset[2], q[:, 2], color="tab:red", label="fitted")
+    ax[1].set_xlabel("t (s, tracker's clock)")
+    ax[1].set_ylabel("z (m)")
+    ax[1].set_title("height")
+    ax[2].plot(t, np.linalg.norm(res.residuals_m, axis=1) * 100, ".", ms=3)
+    ax[2].set_xlabel("t (s)")
+    ax[2].set_ylabel("|fitted - tracked| (cm)")
+    ax[2].set_title(f"residuals, RMS {res.rms_m * 100:.1f} cm")
+    for a_ in ax[:2]:
+        a_.legend(fontsize=8)
+    for a_ in ax:
+        a_.grid(alpha=0.3)
+    fig.savefig(out / "fit.png", dpi=110)
+    print(f"wrote {out / 'fit.png'} and {out / 'fit.json'}")
+    return 0 if res.converged else 1
+
+
 def _fit(args: argparse.Namespace) -> int:
 
     import numpy as np
@@ -117,8 +187,10 @@ def _fit(args: argparse.Namespace) -> int:
     from . import Params, State, simulate_fast
     from ._fit import fit, load_observations
 
+    if args.case or args.preset:
+        return _fit_track_cli(args)
     ts, pos = load_observations(args.data)
-    fields = tuple(f.strip() for f in args.fit.split(",") if f.strip())
+    fields = tuple(f.strip() for f in (args.fit or "cx0,cx1,cy1").split(",") if f.strip())
     params0 = Params.paper()
     if args.start:
         changes = {}
@@ -512,9 +584,20 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--quiet", action="store_true", help="no progress bars")
     p.add_argument("--engine", default="fused", choices=["fused", "diffrax"], help="integrator (default fused)")
     p.set_defaults(func=_paper)
-    f = sub.add_parser("fit", help="fit Params fields to observed positions (CSV: t, X1, Y1, Z1) of the paper's launch")
-    f.add_argument("data", help="CSV with columns t, X1, Y1, Z1 (dimensionless)")
-    f.add_argument("--fit", default="cx0,cx1,cy1", help="comma-separated fields to fit (default cx0,cx1,cy1)")
+    f = sub.add_parser(
+        "fit",
+        help="fit Params fields to observed positions (CSV: t, X1, Y1, Z1) of the paper's launch, or, with "
+        "--case/--preset, the release and fields of a boomerang to a flight tracked in metres (t_s, x_m, y_m, z_m)",
+    )
+    f.add_argument("data", help="CSV with columns t, X1, Y1, Z1 (dimensionless), or t_s, x_m, y_m, z_m with --case")
+    f.add_argument("--case", help="a case file (TOML) or packaged case name: fit a tracked flight of it")
+    f.add_argument("--preset", choices=["vee", "quad"], help="a body preset: fit a tracked flight of it")
+    f.add_argument(
+        "--fit",
+        default=None,
+        help="comma-separated fields to fit (default cx0,cx1,cy1; with --case: the release, its offsets, "
+        "cl_scale, cd_scale)",
+    )
     f.add_argument("--start", default="", help="starting values, e.g. cx0=0.013,cx1=2.8 (default: the paper's)")
     f.add_argument("--model", default="averaged", choices=["averaged", "printed", "strip", "blade"])
     f.add_argument("--optimizer", default="lm", choices=["lbfgs", "adam", "lm"])

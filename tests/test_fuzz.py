@@ -66,6 +66,7 @@ _TRIPWIRES = (
     ("jaxboom._fit", "_core_jit"),
     ("jaxboom._fit", "_core_batch_jit"),
     ("jaxboom._aim", "_solve"),
+    ("jaxboom._track", "_solve"),
     ("jaxboom._aim", "_catch_and_jac"),
     ("jaxboom._design", "_metrics_and_jac"),
     ("jaxboom._sweep", "run_chunk"),
@@ -1168,7 +1169,7 @@ def _(v):
 @bad(
     "fit",
     "unknown, repeated or no fields",
-    listed([("bogus",), (), ("cx0", "cx0"), ("cx0", "Cy1"), ([1],), 3, None]),
+    listed([("bogus",), (), ("cx0", "cx0"), ("cx0", "Cy1"), ([1],), 3]),
     ("fields",),
 )
 def _(v):
@@ -1707,8 +1708,13 @@ def _(v):
     jb.design(v)
 
 
-@bad("design", "no packaged case and no file of that name", listed(["nope", "quad_typo.toml"]), lambda v: (v,),
-     exc=(FileNotFoundError,))
+@bad(
+    "design",
+    "no packaged case and no file of that name",
+    listed(["nope", "quad_typo.toml"]),
+    lambda v: (v,),
+    exc=(FileNotFoundError,),
+)
 def _(v):
     jb.design(v)
 
@@ -1731,8 +1737,17 @@ def _(v):
 @bad(
     "design",
     "bounds not a table of (lo, hi) pairs",
-    listed([[1, 2], "pitch", {"pitch": 5.0}, {"pitch": (1.0, 2.0, 3.0)}, {"pitch": (math.nan, 3.0)},
-            {"pitch": (3.0, -3.0)}, {"pitch": (-1.0, math.inf)}]),
+    listed(
+        [
+            [1, 2],
+            "pitch",
+            {"pitch": 5.0},
+            {"pitch": (1.0, 2.0, 3.0)},
+            {"pitch": (math.nan, 3.0)},
+            {"pitch": (3.0, -3.0)},
+            {"pitch": (-1.0, math.inf)},
+        ]
+    ),
     ("bounds",),
 )
 def _(v):
@@ -1744,20 +1759,29 @@ def _(v):
     jb.design(CASE(), free=("pitch", "speed"), bounds={v: (0.0, 1.0)})
 
 
-@bad("design", "a start outside its bounds", listed([("pitch", (5.0, 6.0)), ("speed", (30.0, 35.0))]),
-     lambda v: (v[0],))
+@bad(
+    "design", "a start outside its bounds", listed([("pitch", (5.0, 6.0)), ("speed", (30.0, 35.0))]), lambda v: (v[0],)
+)
 def _(v):
     jb.design(CASE(), free=("pitch", "speed"), bounds={v[0]: v[1]})
 
 
-@bad("design", "throw not a Throw, or out of range", listed([{"speed": 20.0}, "vee", -1.0]),
-     lambda v: ("Throw.speed",) if isinstance(v, float) else ("throw",))
+@bad(
+    "design",
+    "throw not a Throw, or out of range",
+    listed([{"speed": 20.0}, "vee", -1.0]),
+    lambda v: ("Throw.speed",) if isinstance(v, float) else ("throw",),
+)
 def _(v):
     jb.design(CASE(), throw=v if not isinstance(v, float) else T().replace(speed=v))
 
 
-@bad("design", "steps or n_throws not a positive integer", st.tuples(listed(["steps", "n_throws"]), NOT_AN_INT),
-     lambda v: (v[0],))
+@bad(
+    "design",
+    "steps or n_throws not a positive integer",
+    st.tuples(listed(["steps", "n_throws"]), NOT_AN_INT),
+    lambda v: (v[0],),
+)
 def _(v):
     if v[1] is None and v[0] == "n_throws":  # None is n_throws' default
         v = (v[0], "3")
@@ -1767,8 +1791,10 @@ def _(v):
 @bad(
     "design",
     "learning_rate, penalty, return_radius, save_dt or t_max non-positive, NaN or not a number",
-    st.tuples(listed(["learning_rate", "penalty", "return_radius", "save_dt", "t_max"]),
-              st.one_of(non_positive(), NONFINITE, listed(["x", None]))),
+    st.tuples(
+        listed(["learning_rate", "penalty", "return_radius", "save_dt", "t_max"]),
+        st.one_of(non_positive(), NONFINITE, listed(["x", None])),
+    ),
     lambda v: (v[0],),
 )
 def _(v):
@@ -1777,14 +1803,22 @@ def _(v):
     jb.design(CASE(), **{v[0]: v[1]})
 
 
-@bad("design", "min_range or min_height negative or NaN",
-     st.tuples(listed(["min_range", "min_height"]), st.one_of(negative(), NONFINITE)), lambda v: (v[0],))
+@bad(
+    "design",
+    "min_range or min_height negative or NaN",
+    st.tuples(listed(["min_range", "min_height"]), st.one_of(negative(), NONFINITE)),
+    lambda v: (v[0],),
+)
 def _(v):
     jb.design(CASE(), **{v[0]: v[1]})
 
 
-@bad("design", "catch point of the wrong shape, NaN or not numbers",
-     listed([(0.0, 0.0, 0.0), (1.0,), (math.nan, 0.0), "ab", None]), ("catch",))
+@bad(
+    "design",
+    "catch point of the wrong shape, NaN or not numbers",
+    listed([(0.0, 0.0, 0.0), (1.0,), (math.nan, 0.0), "ab", None]),
+    ("catch",),
+)
 def _(v):
     jb.design(CASE(), catch=v)
 
@@ -1799,21 +1833,169 @@ def _(v):
     jb.design(CASE(), objective="accuracy", throw_errors=v)
 
 
+TRACK_T = np.linspace(0.0, 1.0, 6)
+TRACK_P = np.column_stack([np.linspace(0.0, 10.0, 6), np.zeros(6), np.full(6, 1.5)])
+
+
+@bad("fit_track", "case not a Case, a case name or a path", listed([None, 3, {"mass": 0.1}]), ("case",))
+def _(v):
+    jb.fit_track(v, TRACK_T, TRACK_P)
+
+
+@bad(
+    "fit_track",
+    "times and positions of the wrong shape, order or values",
+    listed(
+        [
+            ("t_s", TRACK_T[:1]),
+            ("t_s", TRACK_T[::-1]),
+            ("t_s", np.r_[TRACK_T[:5], np.nan]),
+            ("t_s", np.zeros((6, 2))),
+            ("xyz_m", TRACK_P[:, :2]),
+            ("xyz_m", TRACK_P[:4]),
+            ("xyz_m", np.where(np.arange(6)[:, None] == 2, np.inf, TRACK_P)),
+            ("xyz_m", "abc"),
+        ]
+    ),
+    lambda v: (v[0],),
+)
+def _(v):
+    args = dict(t_s=TRACK_T, xyz_m=TRACK_P) | {v[0]: v[1]}
+    jb.fit_track(CASE(), args["t_s"], args["xyz_m"])
+
+
+@bad(
+    "fit_track",
+    "fields empty, unknown, repeated or not a tuple",
+    listed([(), ("bogus",), ("speed", "speed"), ("blade_angle",), "speed", 3]),
+    ("fields",),
+)
+def _(v):
+    jb.fit_track(CASE(), TRACK_T, TRACK_P, fields=v)
+
+
+@bad(
+    "fit_track",
+    "bad first guess, offset, sigma, max_iter, save_dt or tolerances",
+    listed(
+        [
+            ("throw", {"speed": 20.0}),
+            ("offset", (0.0, 0.0)),
+            ("offset", (0.0, math.nan, 0.0)),
+            ("sigma", -0.05),
+            ("sigma", math.nan),
+            ("max_iter", 0),
+            ("max_iter", 2.5),
+            ("save_dt", 0.0),
+            ("ftol", -1.0),
+            ("gtol", math.nan),
+            ("rtol", -1e-6),
+        ]
+    ),
+    lambda v: (v[0],),
+)
+def _(v):
+    jb.fit_track(CASE(), TRACK_T, TRACK_P, **{v[0]: v[1]})
+
+
+@bad(
+    "fit",
+    "a case with Params-only options",
+    listed([("optimizer", "lbfgs"), ("model", "strip"), ("engine", "diffrax")]),
+    lambda v: (v[0],),
+)
+def _(v):
+    jb.fit(CASE(), None, TRACK_T, TRACK_P, **{v[0]: v[1]})
+
+
+TRACK_CSV = {
+    "empty file": "",
+    "header only": "t_s,x_m,y_m,z_m\n",
+    "missing column": "t_s,x_m,y_m\n0,1,2\n",
+    "non-numeric cell": "t_s,x_m,y_m,z_m\n0,0,0,1.5\n0.1,abc,0,1.5\n",
+    "NaN cell": "t_s,x_m,y_m,z_m\n0,nan,0,1.5\n0.1,1,0,1.5\n",
+    "unsorted t": "t_s,x_m,y_m,z_m\n0.1,0,0,1.5\n0,1,0,1.5\n",
+    "one row": "t_s,x_m,y_m,z_m\n0,0,0,1.5\n",
+    "binary": b"\xff\xfe\x00t_s,x\x00\x81",
+}
+
+for _kind in TRACK_CSV:
+
+    @bad(
+        "load_track",
+        f"malformed CSV: {_kind}",
+        st.just(_kind),
+        lambda v: ("track.csv",) if v != "one row" else ("t_s",),
+    )
+    def _(v):
+        with tempfile.TemporaryDirectory() as d:
+            p = pathlib.Path(d) / "track.csv"
+            text = TRACK_CSV[v]
+            p.write_bytes(text) if isinstance(text, bytes) else p.write_text(text)
+            jb.load_track(p)
+
+
+@bad(
+    "load_track",
+    "missing file or a path of the wrong type",
+    listed([None, 3.5, "missing"]),
+    lambda v: ("missing",) if v == "missing" else ("path",),
+    exc=(FileNotFoundError, ValueError, TypeError),
+)
+def _(v):
+    with tempfile.TemporaryDirectory() as d:
+        jb.load_track(pathlib.Path(d) / v if v == "missing" else v)
+
+
+@bad(
+    "synthetic_track",
+    "bad case, frame rate, duration, noise or offset",
+    listed(
+        [
+            ("case", None),
+            ("fps", 0.0),
+            ("fps", math.nan),
+            ("duration", -1.0),
+            ("noise_m", -0.01),
+            ("offset", (0.0, 0.0)),
+        ]
+    ),
+    lambda v: (v[0],),
+)
+def _(v):
+    args = dict(case=CASE()) | {v[0]: v[1]}
+    case = args.pop("case")
+    jb.synthetic_track(case, **args)
+
+
 @bad("catch_cloud", "case not a Case, a case name or a path", listed([None, 3, 2.5]), ("case",))
 def _(v):
     jb.catch_cloud(v)
 
 
-@bad("catch_cloud", "n or chunk not a positive integer", st.tuples(listed(["n", "chunk"]), NOT_AN_INT),
-     lambda v: (v[0],))
+@bad(
+    "catch_cloud", "n or chunk not a positive integer", st.tuples(listed(["n", "chunk"]), NOT_AN_INT), lambda v: (v[0],)
+)
 def _(v):
     jb.catch_cloud(CASE(), **{v[0]: v[1]})
 
 
-@bad("catch_cloud", "throw_errors, catch or t_max bad",
-     listed([("throw_errors", {"bogus": 1.0}), ("throw_errors", {"speed": -1.0}), ("catch", (1.0,)),
-             ("catch", (math.nan, 0.0)), ("t_max", -1.0), ("t_max", math.nan), ("save_dt", 0.0)]),
-     lambda v: (v[0],))
+@bad(
+    "catch_cloud",
+    "throw_errors, catch or t_max bad",
+    listed(
+        [
+            ("throw_errors", {"bogus": 1.0}),
+            ("throw_errors", {"speed": -1.0}),
+            ("catch", (1.0,)),
+            ("catch", (math.nan, 0.0)),
+            ("t_max", -1.0),
+            ("t_max", math.nan),
+            ("save_dt", 0.0),
+        ]
+    ),
+    lambda v: (v[0],),
+)
 def _(v):
     jb.catch_cloud(CASE(), **{v[0]: v[1]})
 
@@ -2528,6 +2710,17 @@ cli_bad(
 )
 cli_bad(
     "fit",
+    "tracked flight: missing or malformed track, unknown case or field",
+    [
+        (["{missing_csv}", "--case", "vee"], ("missing.csv",)),
+        (["{good_csv}", "--case", "vee"], ("t_s",)),
+        (["{track_csv}", "--case", "nope"], ("nope",)),
+        (["{track_csv}", "--case", "vee", "--fit", "bogus"], ("fields",)),
+        (["{track_csv}", "--preset", "triple"], ("--preset",)),
+    ],
+)
+cli_bad(
+    "fit",
     "bad --sigma, --max-iter or --optimizer",
     [
         (["{good_csv}", "--sigma", "-1"], ("sigma",)),
@@ -2584,6 +2777,8 @@ cli_bad(
 def _cli_files(d: pathlib.Path) -> dict:
     """The files a bad command line may point at (written into ``d``)."""
     files = {}
+    (d / "track.csv").write_text("t_s,x_m,y_m,z_m\n0,0,0,1.5\n0.1,2,0,1.5\n0.2,4,0.1,1.6\n")
+    files["track_csv"] = d / "track.csv"
     (d / "bad_case.toml").write_text("[boomerang\n")
     files["bad_case"] = d / "bad_case.toml"
     doc = dict(_vee_doc())
@@ -2718,6 +2913,9 @@ CONTRACT = {
     "design": "`ValueError`/`TypeError` naming the argument or field (`FileNotFoundError` for an unknown case), "
     "before the first flight",
     "catch_cloud": "`ValueError`/`TypeError` naming the argument, before the first flight",
+    "fit_track": "`ValueError`/`TypeError` naming the argument or field, before the first flight",
+    "load_track": "`ValueError` naming the file (and the line, for a bad cell); `FileNotFoundError`",
+    "synthetic_track": "`ValueError`/`TypeError` naming the argument, before the flight",
     "trajectory_si": "`ValueError`/`TypeError` naming the argument",
     "flight_summary": "`ValueError`/`TypeError` naming the argument",
     "summarize": "`ValueError`/`TypeError` naming the argument",
@@ -2788,6 +2986,10 @@ def test_every_public_entry_point_is_driven_or_listed():
         "DesignResult": "design",
         "DesignMetrics": "design",
         "catch_cloud": "catch_cloud",
+        "fit_track": "fit_track",
+        "TrackFit": "fit_track",
+        "load_track": "load_track",
+        "synthetic_track": "synthetic_track",
         "Case": "load_case (TOML)",
         "load_case": "load_case (TOML)",
         "Params": "Params",
