@@ -6,9 +6,9 @@ through catch height at the thrower, while it keeps returning within 2 m, going 
 out as the starting throw and staying above 1 m before the catch. Prints the design before
 and after, and draws both flights (top view, height, speed and spin).
 
-    python examples/design_fast_catch.py [--steps 60] [--out docs/design_fast_catch.png]
+    python examples/design_fast_catch.py [--steps 40] [--out docs/design_fast_catch.png]
 
-The spin is free too. The quadrature is coarse (4 Gauss points per blade, 2 inflow iterations) so that the run takes
+The quadrature is coarse (4 Gauss points per blade, 2 inflow iterations) so that the run takes
 minutes; the designed case is flown again at the preset's full quadrature at the end.
 """
 
@@ -23,12 +23,12 @@ import numpy as np  # noqa: E402
 
 import jaxboom as jb  # noqa: E402
 
-FREE = ("pitch", "coning", "speed", "spin", "layover", "elevation")
+FREE = ("pitch", "coning", "speed", "layover", "elevation")
 
 
 def main():
     ap = argparse.ArgumentParser()
-    ap.add_argument("--steps", type=int, default=60)
+    ap.add_argument("--steps", type=int, default=40)
     ap.add_argument("--min-range", type=float, default=None, help="m (default: the starting flight's range)")
     ap.add_argument("--out", default="docs/design_fast_catch.png")
     args = ap.parse_args()

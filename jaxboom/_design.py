@@ -25,7 +25,9 @@ unbounded s (as in :func:`jaxboom.aim`); one compiled call gives the flight metr
 forward-mode Jacobian in s (one tangent per free variable through the fused engine), the
 objective's gradient is the chain rule through it, and optax's Adam steps in s. The result is
 the best *feasible* iterate (penalties zero and the flights returned), or, when no iterate is
-feasible, the one with the lowest penalised objective, with a message saying so.
+feasible, the one with the lowest penalised objective, with a message saying so. A step after
+which the flights no longer return is rejected: the iterate goes halfway back towards the last
+good one, Adam's moments are reset there, and the learning rate is halved from then on.
 """
 
 from __future__ import annotations
@@ -454,7 +456,7 @@ def design(
     state = opt.init(s)
     need = 1.0 if n_throws == 1 else 0.95
     history, best, start = [], None, None
-    s_good, halvings, keep = None, 0, need
+    s_good, halvings, keep, lr_scale = None, 0, need, 1.0
     for it in range(steps + 1):
         m, found, jac = first if it == 0 else _metrics_and_jac(prob, s)
         (tot, (obj, pen)), dm = value_grad(m, found)
@@ -485,12 +487,14 @@ def design(
             if halvings > 8:
                 break
             s = s_good + 0.5 * (s - s_good)
+            if halvings == 1:  # forget the momentum that led there, and take shorter steps from now on
+                state, lr_scale = opt.init(s_good), lr_scale * 0.5
             continue
         halvings = 0
         s_good = s
         g = jnp.einsum("nm,nmk->k", dm, jac)
         upd, state = opt.update(g, state, s)
-        s = optax.apply_updates(s, upd)
+        s = s + lr_scale * upd
     if best is None:
         best = start
 

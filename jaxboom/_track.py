@@ -208,7 +208,7 @@ def fit_track(
     fields: Sequence[str] = TRACK_FIELDS,
     offset=None,
     sigma: float | None = None,
-    max_iter: int = 50,
+    max_iter: int = 100,
     gtol: float = 1e-12,
     ftol: float | None = None,
     save_dt: float = 0.01,
