@@ -29,7 +29,7 @@ demo: $(STAMP)
 test: $(STAMP)
 	$(PY) -m pytest -n 2 --dist loadfile --durations=20
 
-## test-lowest: the whole suite again on the lowest supported versions (jax 0.7.2, ...), 2 workers
+## test-lowest: the whole suite again on the lowest supported versions (jax 0.8.1, ...), 2 workers
 test-lowest: $(LOW_STAMP)
 	$(LOW_VENV)/bin/python -m pytest -n 2 --dist loadfile --durations=10
 

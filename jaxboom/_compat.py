@@ -1,4 +1,4 @@
-"""Compatibility across the supported JAX range (``pyproject.toml``: jax >= 0.7.2).
+"""Compatibility across the supported JAX range (``pyproject.toml``: jax >= 0.8.1).
 
 Only what differs between the lowest and the newest tested JAX lives here.
 """
