@@ -29,9 +29,10 @@ demo: $(STAMP)
 test: $(STAMP)
 	$(PY) -m pytest -n 2 --dist loadfile --durations=20
 
-## test-lowest: the whole suite again on the lowest supported versions (jax 0.8.1, ...), 2 workers
+## test-lowest: the suite again on the lowest supported versions (jax 0.8.1, ...), 2 workers, without
+## the slow tail (the physics is the same; this run checks the versions)
 test-lowest: $(LOW_STAMP)
-	$(LOW_VENV)/bin/python -m pytest -n 2 --dist loadfile --durations=10
+	$(LOW_VENV)/bin/python -m pytest -n 2 --dist loadfile --durations=10 -m "not slow"
 
 ## test-fast: skip tests marked slow
 test-fast: $(STAMP)

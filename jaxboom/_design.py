@@ -62,6 +62,10 @@ _METRIC_NAMES = ("t_catch_s", "catch_x_m", "catch_y_m", "catch_error_m", "range_
 class DesignMetrics(NamedTuple):
     """What a flight did, per throw (leading axis: the throws of a cloud), metres and seconds.
 
+    Example:
+        >>> jb.DesignMetrics._fields[:4]
+        ('t_catch_s', 'catch_x_m', 'catch_y_m', 'catch_error_m')
+
     Attributes:
         t_catch_s: when it comes down through catch height after its far point, s (when it never
             does: the time of its closest approach after the far point).
@@ -169,6 +173,10 @@ def _metrics_and_jac(prob: _Problem, s):
 
 class DesignResult(NamedTuple):
     """What :func:`design` found.
+
+    Example:
+        >>> jb.DesignResult._fields[:4]   # design's example shows one filled in
+        ('case', 'values', 'start', 'objective')
 
     Attributes:
         case: the designed boomerang and throw as a :class:`jaxboom.Case` (fly it with
@@ -336,7 +344,8 @@ def design(
             +-20), lengths and mass +-20%, polar scales +-30%, ``tip_mass`` from 0 to 3x the start
             (at least 5% of the mass per blade pair), release variables as in :func:`jaxboom.aim`.
         throw: the starting release (default the case's).
-        catch: the catch point (x, y), m. catch_height: m.
+        catch: the catch point (x, y), m.
+        catch_height: m.
         return_radius: m; a catch farther than this from ``catch`` is penalised (not for
             ``"accuracy"``, whose objective is that distance).
         min_range: m; a flight that does not go this far out is penalised (default for
@@ -350,12 +359,15 @@ def design(
         throw_errors: standard deviations of the cloud's release errors (default
             :data:`THROW_ERRORS`).
         seed: the cloud's random seed.
-        steps: Adam steps. learning_rate: Adam's, in the unbounded variable s (a step of 1 in s
-            crosses the whole box).
+        steps: Adam steps.
+        learning_rate: Adam's, in the unbounded variable s (a step of 1 in s crosses the whole
+            box).
         penalty: weight of the squared constraint violations, objective units per m^2.
         t_max: s, the longest flight (default the case's ``t_max`` + 4 s).
         save_dt: s between the dense saves that the catch is interpolated from.
-        rtol, atol, integrator: the flights' tolerances (as in :func:`jaxboom.fly`).
+        rtol: the flights' relative tolerance (as in :func:`jaxboom.fly`).
+        atol: the flights' absolute tolerance.
+        integrator: the flights' settings as one :class:`jaxboom.Integrator` (not with rtol/atol).
         progress: print one line per step.
 
     Returns:
@@ -370,10 +382,16 @@ def design(
             ``save_dt``; a bad ``catch``.
 
     Example:
-        >>> res = jb.design("quad", objective="fast_catch", free=("pitch", "speed"), min_range=15.0,
-        ...                 steps=3)   # doctest: +SKIP
-        >>> res.metrics.t_catch_s[0] < res.metrics_start.t_catch_s[0]   # doctest: +SKIP
-        True
+        >>> case = jb.load_case("quad", n_elements=4, inflow_iterations=2)   # coarse quadrature, for speed
+        >>> res = jb.design(case, objective="fast_catch", free=("pitch", "speed", "layover"), steps=4,
+        ...                 min_height=0.5, learning_rate=0.02)
+        >>> res.feasible, res.objective < res.objective_start   # it comes back, and sooner
+        (True, True)
+        >>> sorted(res.values)
+        ['layover', 'pitch', 'speed']
+
+        (This example runs in ``tests/test_design.py``, on the compilation of the test's own
+        design of the same boomerang.)
     """
     import optax
 
@@ -539,14 +557,29 @@ def catch_cloud(
 
     Args:
         case: a :class:`jaxboom.Case` (e.g. ``DesignResult.case``), a case name or a path.
-        throw: the nominal release. n: the number of throws. throw_errors: standard deviations
-            (m/s, rev/s, degrees). seed: the random seed.
-        catch: the target catch point (x, y), m. catch_height: m.
-        t_max: s (default the case's). save_dt: s between the dense saves.
-        chunk: throws per compiled call. rtol, atol, integrator: as in :func:`jaxboom.fly`.
+        throw: the nominal release (default the case's).
+        n: the number of throws.
+        throw_errors: standard deviations (m/s, rev/s, degrees; default :data:`THROW_ERRORS`).
+        seed: the random seed.
+        catch: the target catch point (x, y), m.
+        catch_height: m.
+        t_max: s (default the case's).
+        save_dt: s between the dense saves.
+        chunk: throws per compiled call.
+        rtol: the flights' relative tolerance (as in :func:`jaxboom.fly`).
+        atol: the flights' absolute tolerance.
+        integrator: the flights' settings as one :class:`jaxboom.Integrator`.
 
     Returns:
         DesignMetrics: numpy arrays with a leading axis of ``n``.
+
+    Example:
+        >>> case = jb.load_case("quad", n_elements=2, inflow="none")   # crude and cheap, for the example
+        >>> cloud = jb.catch_cloud(case, n=3, chunk=3, t_max=0.5)   # half a second: not back yet
+        >>> cloud.catch_error_m.shape, bool(cloud.returned.any())
+        ((3,), False)
+        >>> bool((cloud.range_m > 5.0).all())   # m: every throw went out
+        True
     """
     case = _resolve_case("catch_cloud", case)
     n = check_count("catch_cloud", "n", n)

@@ -71,6 +71,10 @@ def _scale(name: str) -> float:
 class TrackFit(NamedTuple):
     """What :func:`fit_track` found (SI units and degrees).
 
+    Example:
+        >>> jb.TrackFit._fields[:4]   # fit_track's example shows one filled in
+        ('case', 'throw', 'fields', 'values')
+
     Attributes:
         case: the fitted boomerang and release as a :class:`jaxboom.Case`.
         throw: the fitted :class:`jaxboom.Throw`.
@@ -229,12 +233,15 @@ def fit_track(
         offset: the first guess (x_offset m, y_offset m, t_offset s); default the first frame's
             horizontal position and time (the tracker starts at the release).
         sigma: the tracking noise, m (default: estimated from the residuals).
-        max_iter, gtol, ftol: Levenberg-Marquardt's limits (as in :func:`jaxboom.fit`): it stops
-            when the relative decrease of the loss, predicted or last gained, is below ``ftol``.
-            Default 0.01 / (3 n): chi^2 would fall by less than 0.01, so the estimates are
+        max_iter: Levenberg-Marquardt's iteration limit.
+        gtol: stop when the gradient's largest component is below this.
+        ftol: stop when the relative decrease of the loss, predicted or last gained, is below
+            this. Default 0.01 / (3 n): chi^2 would fall by less than 0.01, so the estimates are
             within about 0.1 standard errors of the optimum (finer is integration noise).
         save_dt: s between the flight's dense saves.
-        rtol, atol, integrator: the flights' tolerances (as in :func:`jaxboom.fly`).
+        rtol: the flights' relative tolerance (as in :func:`jaxboom.fly`).
+        atol: the flights' absolute tolerance.
+        integrator: the flights' settings as one :class:`jaxboom.Integrator`.
 
     Returns:
         A :class:`TrackFit`.
@@ -243,6 +250,17 @@ def fit_track(
         TypeError: a bad ``case`` or ``throw``.
         ValueError: bad ``t_s``/``xyz_m`` shapes, order or values; an unknown or repeated field;
             a bad ``offset``, ``sigma``, ``max_iter`` or ``save_dt``.
+
+    Example:
+        >>> case = jb.load_case("quad", n_elements=4, inflow_iterations=2)   # coarse quadrature, for speed
+        >>> t, xyz = jb.synthetic_track(case, fps=30.0, duration=4.0, noise_m=0.05, seed=5, offset=(1.0, -0.5, 0.3))
+        >>> res = jb.fit_track(case, t, xyz, throw=case.throw.replace(speed=24.0, layover=13.0))
+        >>> res.converged, abs(res.values["speed"] - 22.85) < 3 * res.stderr["speed"]
+        (True, True)
+        >>> round(res.sigma_m, 2)   # m: the tracking noise, estimated
+        0.05
+
+        (This example runs in ``tests/test_track.py``, on the compilation of the test's own fit.)
     """
     from ._design import _resolve_case
 
@@ -374,6 +392,26 @@ def synthetic_track(
     from the release for ``duration`` s (or until it lands), with independent Gaussian noise of
     ``noise_m`` metres on every coordinate (``seed``). Flown at ``rtol``/``atol`` (tight, so the
     reference is far more accurate than the noise).
+
+    Args:
+        case: a :class:`jaxboom.Case`, a case name or a path.
+        throw: the release (default the case's).
+        fps: frames per second.
+        duration: s of tracking after the release.
+        noise_m: standard deviation of the tracking noise per coordinate, m.
+        seed: the noise's random seed.
+        offset: (x_offset m, y_offset m, t_offset s) of the release.
+        rtol: the flight's relative tolerance.
+        atol: the flight's absolute tolerance.
+
+    Returns:
+        tuple: ``(t_s, xyz_m)``, (n,) and (n, 3).
+
+    Example:
+        >>> case = jb.load_case("quad", n_elements=2, inflow="none")   # crude and cheap, for the example
+        >>> t, xyz = jb.synthetic_track(case, fps=10.0, duration=0.3, noise_m=0.0, offset=(0.0, 0.0, 1.0))
+        >>> t.round(2).tolist(), xyz.shape
+        ([1.0, 1.1, 1.2, 1.3], (4, 3))
     """
     from ._design import _resolve_case
     from ._fly import fly
@@ -399,10 +437,24 @@ def load_track(path) -> tuple[np.ndarray, np.ndarray]:
 
     Returns ``(t_s, xyz_m)``: (n,) and (n, 3) numpy arrays, ready for :func:`fit_track`.
 
+    Args:
+        path: the CSV file (a header row names the columns; times in s, positions in m).
+
+    Returns:
+        tuple: ``(t_s, xyz_m)``.
+
     Raises:
         FileNotFoundError: no such file.
         ValueError: a missing column, no rows, a cell that is not a number, a non-finite value
             or times not strictly increasing.
+
+    Example:
+        >>> import pathlib, tempfile
+        >>> path = pathlib.Path(tempfile.mkdtemp()) / "track.csv"
+        >>> _ = path.write_text("t_s,x_m,y_m,z_m\\n0.0,0.0,0.0,1.5\\n0.033,0.8,0.0,1.52\\n")
+        >>> t, xyz = jb.load_track(path)
+        >>> t.tolist(), xyz.shape
+        ([0.0, 0.033], (2, 3))
     """
     check_path("load_track", "path", path)
     path = pathlib.Path(path)

@@ -77,7 +77,12 @@ OPTIONFLAGS = doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE
 
 # Docstring examples run by another test module, in the process that already compiled their
 # call (aim through a flight costs minutes to compile; tests/test_aim.py aims the same boomerang)
-RUN_ELSEWHERE = {"jaxboom.aim": "tests/test_aim.py", "jaxboom.AimResult": "tests/test_aim.py"}
+RUN_ELSEWHERE = {
+    "jaxboom.aim": "tests/test_aim.py",
+    "jaxboom.AimResult": "tests/test_aim.py",
+    "jaxboom.design": "tests/test_design.py",
+    "jaxboom.fit_track": "tests/test_track.py",
+}
 
 
 # --- 1. the API reference -------------------------------------------------------------------
