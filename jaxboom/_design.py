@@ -286,7 +286,7 @@ def _resolve_case(who: str, case) -> Case:
     raise TypeError(f"{who}: case must be a jaxboom.Case, a case name or a .toml path, got {type(case).__name__}")
 
 
-def x0_of(values: dict, throw: Throw, order) -> np.ndarray:
+def _x0_of(values: dict, throw: Throw, order) -> np.ndarray:
     return np.array([values[k] if k in MODEL_FIELDS else float(getattr(throw, k)) for k in order])
 
 
@@ -427,6 +427,7 @@ def design(
     if n_throws is None:
         n_throws = 256 if objective == "accuracy" else 1
     n_throws = check_count("design", "n_throws", n_throws)
+    seed = check_count("design", "seed", seed, lo=0)
     errors = _check_errors("design", THROW_ERRORS if throw_errors is None else throw_errors)
     c = real_array("design", "catch", catch)
     if c.shape != (2,) or not np.all(np.isfinite(c)):
@@ -451,7 +452,7 @@ def design(
         catch_height=float(catch_height),
     )
     kind = objective if isinstance(objective, str) else None
-    x0 = x0_of(values, throw, order)
+    x0 = _x0_of(values, throw, order)
     s = jnp.asarray(_s_of(x0, lo, hi))
     first = _metrics_and_jac(prob, s)
     if min_range is None and kind == "fast_catch":
@@ -589,6 +590,7 @@ def catch_cloud(
         raise TypeError(f"catch_cloud: throw must be a jaxboom.Throw, got {type(throw).__name__}")
     throw = throw.validate()
     errors = _check_errors("catch_cloud", THROW_ERRORS if throw_errors is None else throw_errors)
+    seed = check_count("catch_cloud", "seed", seed, lo=0)
     opts = resolve_integrator(
         "catch_cloud", integrator, loose=dict(rtol=rtol, atol=atol), units="si", default_method="dopri5"
     )

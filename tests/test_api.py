@@ -33,7 +33,7 @@ def _case():
 
 def test_every_entry_point_has_the_same_integration_defaults():
     """rtol/atol/max_steps default to None (resolved by dtype) and integrator= exists everywhere."""
-    for name in ("simulate", "simulate_fast", "fly", "fit", "fit_batch", "aim"):
+    for name in ("simulate", "simulate_fast", "fly", "fit", "fit_batch", "aim", "design", "catch_cloud", "fit_track"):
         sig = inspect.signature(getattr(jb, name))
         assert "integrator" in sig.parameters, name
         for k in ("rtol", "atol"):
