@@ -115,37 +115,55 @@ def catch_point(t, position, reached, catch_height: float = 1.5):
     return xy, jnp.where(found, tc, t[j]), found
 
 
-def _check_free(free, bounds, throw):
-    if isinstance(free, str) or not isinstance(free, (tuple, list)):
-        raise TypeError(f"aim: free must be a tuple of release variables from {list(AIM_VARIABLES)}, got {free!r}")
-    free = tuple(free)
-    if not free:
-        raise ValueError("aim: free must name at least one release variable")
-    for k in free:
-        if not isinstance(k, str) or k not in AIM_VARIABLES:
-            raise ValueError(f"aim: free names {k!r}, not a release variable; choose from {list(AIM_VARIABLES)}")
-    if len(set(free)) != len(free):
-        raise ValueError(f"aim: free names a variable twice: {free}")
+def resolve_bounds(who: str, names: tuple, bounds, start: dict, defaults: dict) -> dict:
+    """{name: (lo, hi)} for the free ``names``: ``bounds`` where given, else ``defaults``.
+
+    Each pair must be finite with lo < hi and contain the start value ``start[name]``; a bound
+    for a name that is not free is refused. Shared by :func:`aim` and :func:`jaxboom.design`.
+    """
     if bounds is not None and not isinstance(bounds, dict):
-        raise TypeError(f"aim: bounds must be a dict {{variable: (lo, hi)}}, got {type(bounds).__name__}")
+        raise TypeError(f"{who}: bounds must be a dict {{variable: (lo, hi)}}, got {type(bounds).__name__}")
     bounds = dict(bounds or {})
     for k in bounds:
-        if k not in free:
-            raise ValueError(f"aim: bounds given for {k!r}, which is not free ({free})")
+        if k not in names:
+            raise ValueError(f"{who}: bounds given for {k!r}, which is not free ({names})")
     out = {}
-    for k in free:
-        pair = bounds.get(k, AIM_VARIABLES[k][1])
+    for k in names:
+        pair = bounds.get(k, defaults[k])
         try:
             lo, hi = (float(v) for v in pair)
         except (TypeError, ValueError):
-            raise ValueError(f"aim: bounds for {k} must be a pair (lo, hi) of numbers, got {pair!r}") from None
-        x0 = float(getattr(throw, k))
+            raise ValueError(f"{who}: bounds for {k} must be a pair (lo, hi) of numbers, got {pair!r}") from None
+        x0 = float(start[k])
         if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi):
-            raise ValueError(f"aim: bounds for {k} must be finite with lo < hi, got ({lo}, {hi})")
+            raise ValueError(f"{who}: bounds for {k} must be finite with lo < hi, got ({lo}, {hi})")
         if not lo <= x0 <= hi:
-            raise ValueError(f"aim: the first guess {k} = {x0} lies outside its bounds ({lo}, {hi})")
+            what = "first guess" if who == "aim" else "starting"
+            raise ValueError(f"{who}: the {what} {k} = {x0} lies outside its bounds ({lo}, {hi})")
         out[k] = (lo, hi)
-    return free, out
+    return out
+
+
+def check_free_names(who: str, free, allowed, what: str = "release variable") -> tuple:
+    """``free`` as a tuple of distinct names from ``allowed`` (at least one); shared with design."""
+    allowed = list(allowed)
+    if isinstance(free, str) or not isinstance(free, (tuple, list)):
+        raise TypeError(f"{who}: free must be a tuple of names from {allowed}, got {free!r}")
+    free = tuple(free)
+    if not free:
+        raise ValueError(f"{who}: free must name at least one {what}")
+    for k in free:
+        if not isinstance(k, str) or k not in allowed:
+            raise ValueError(f"{who}: free names {k!r}, not a {what}; choose from {allowed}")
+    if len(set(free)) != len(free):
+        raise ValueError(f"{who}: free names a {what} twice: {free}")
+    return free
+
+
+def _check_free(free, bounds, throw):
+    free = check_free_names("aim", free, AIM_VARIABLES)
+    start = {k: getattr(throw, k) for k in free}
+    return free, resolve_bounds("aim", free, bounds, start, {k: AIM_VARIABLES[k][1] for k in free})
 
 
 def aim(

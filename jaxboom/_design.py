@@ -42,7 +42,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ._aim import AIM_VARIABLES, catch_point
+from ._aim import AIM_VARIABLES, catch_point, check_free_names, resolve_bounds
 from ._body import Throw
 from ._cases import MODEL_FIELDS, Case, Rebuild, load_case, model_builder
 from ._checks import check_count, check_scalar, real_array
@@ -226,39 +226,14 @@ def _default_bounds(name: str, x0: float, values: dict) -> tuple[float, float]:
 
 
 def _check_free(free, bounds, values: dict, throw: Throw):
-    every = list(MODEL_FIELDS) + list(AIM_VARIABLES)
-    if isinstance(free, str) or not isinstance(free, (tuple, list)):
-        raise TypeError(f"design: free must be a tuple of field names from {every}, got {free!r}")
-    free = tuple(free)
-    if not free:
-        raise ValueError("design: free must name at least one field")
-    for k in free:
-        if not isinstance(k, str) or k not in every:
-            raise ValueError(f"design: free names {k!r}, not a design field; choose from {every}")
-    if len(set(free)) != len(free):
-        raise ValueError(f"design: free names a field twice: {free}")
-    if bounds is not None and not isinstance(bounds, dict):
-        raise TypeError(f"design: bounds must be a dict {{field: (lo, hi)}}, got {type(bounds).__name__}")
-    bounds = dict(bounds or {})
-    for k in bounds:
-        if k not in free:
-            raise ValueError(f"design: bounds given for {k!r}, which is not free ({free})")
+    free = check_free_names("design", free, list(MODEL_FIELDS) + list(AIM_VARIABLES), "design field")
     model_free = tuple(k for k in free if k in MODEL_FIELDS)
     throw_free = tuple(k for k in free if k in AIM_VARIABLES)
-    box = {}
-    for k in model_free + throw_free:
-        x0 = values[k] if k in MODEL_FIELDS else float(getattr(throw, k))
-        default = _default_bounds(k, x0, values) if k in MODEL_FIELDS else AIM_VARIABLES[k][1]
-        pair = bounds.get(k, default)
-        try:
-            lo, hi = (float(v) for v in pair)
-        except (TypeError, ValueError):
-            raise ValueError(f"design: bounds for {k} must be a pair (lo, hi) of numbers, got {pair!r}") from None
-        if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi):
-            raise ValueError(f"design: bounds for {k} must be finite with lo < hi, got ({lo}, {hi})")
-        if not lo <= x0 <= hi:
-            raise ValueError(f"design: the starting {k} = {x0} lies outside its bounds ({lo}, {hi})")
-        box[k] = (lo, hi)
+    start = {k: values[k] if k in MODEL_FIELDS else float(getattr(throw, k)) for k in model_free + throw_free}
+    defaults = {k: _default_bounds(k, start[k], values) for k in model_free} | {
+        k: AIM_VARIABLES[k][1] for k in throw_free
+    }
+    box = resolve_bounds("design", model_free + throw_free, bounds, start, defaults)
     return model_free, throw_free, box
 
 

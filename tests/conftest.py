@@ -1,4 +1,4 @@
-"""Shared test configuration: float64 everywhere, shared reference flights."""
+"""Shared test configuration: float64 everywhere, shared reference flights, docstring examples."""
 
 import jax
 import pytest
@@ -16,3 +16,26 @@ def paper_params():
 @pytest.fixture(scope="session")
 def paper_state():
     return jb.State.paper()
+
+
+def _run_docstring_examples(objs):
+    """Run the docstring examples of ``objs`` ((object, dotted name) pairs); every one must have some."""
+    import doctest
+
+    import numpy as np
+
+    tests = [t for o, n in objs for t in doctest.DocTestFinder().find(o, n) if t.examples]
+    assert len(tests) == len(objs), [n for _, n in objs]
+    for t in tests:
+        t.globs = {"jb": jb, "np": np}
+        out = []
+        runner = doctest.DocTestRunner(optionflags=doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE)
+        runner.run(t, out=out.append)
+        assert runner.summarize(verbose=False).failed == 0, "".join(out)
+
+
+@pytest.fixture(scope="session")
+def run_docstring_examples():
+    """The examples of public objects whose compilation a test module already paid for
+    (``tests/test_docs.py`` leaves them to that module: ``RUN_ELSEWHERE``)."""
+    return _run_docstring_examples

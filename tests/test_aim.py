@@ -37,24 +37,10 @@ def test_aim_brings_it_back(case, aimed):
     assert float(aimed.throw.disc_angle) == float(case.throw.disc_angle)
 
 
-def test_docstring_examples_of_aim(aimed):
+def test_docstring_examples_of_aim(aimed, run_docstring_examples):
     """The examples of jb.aim and jb.AimResult (tests/test_docs.py leaves them here): they aim
     the same boomerang as the ``aimed`` fixture, so they reuse its compilation."""
-    import doctest
-
-    tests = [
-        t
-        for o, n in ((jb.aim, "jaxboom.aim"), (jb.AimResult, "jaxboom.AimResult"))
-        for t in doctest.DocTestFinder().find(o, n)
-        if t.examples
-    ]
-    assert len(tests) == 2
-    for t in tests:
-        t.globs = {"jb": jb, "np": np}
-        out = []
-        runner = doctest.DocTestRunner(optionflags=doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE)
-        runner.run(t, out=out.append)
-        assert runner.summarize(verbose=False).failed == 0, "".join(out)
+    run_docstring_examples([(jb.aim, "jaxboom.aim"), (jb.AimResult, "jaxboom.AimResult")])
 
 
 def test_tolerance_table_matches_central_differences(case, aimed):

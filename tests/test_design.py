@@ -149,19 +149,6 @@ def test_accuracy_on_a_cloud_matches_catch_cloud(case):
     assert res.metrics.catch_error_m.shape == (4,)
 
 
-def _run_docstring_examples(objs):
-    import doctest
-
-    tests = [t for o, n in objs for t in doctest.DocTestFinder().find(o, n) if t.examples]
-    assert len(tests) == len(objs)
-    for t in tests:
-        t.globs = {"jb": jb, "np": np}
-        out = []
-        runner = doctest.DocTestRunner(optionflags=doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE)
-        runner.run(t, out=out.append)
-        assert runner.summarize(verbose=False).failed == 0, "".join(out)
-
-
-def test_docstring_example_of_design(fast):
+def test_docstring_example_of_design(fast, run_docstring_examples):
     """jb.design's example (tests/test_docs.py leaves it here): the fixture's design, its compilation."""
-    _run_docstring_examples([(jb.design, "jaxboom.design")])
+    run_docstring_examples([(jb.design, "jaxboom.design")])

@@ -122,19 +122,6 @@ def test_a_short_track_says_what_it_cannot_determine(setup):
     assert not res_s.identifiable["cd_scale"]
 
 
-def _run_docstring_examples(objs):
-    import doctest
-
-    tests = [t for o, n in objs for t in doctest.DocTestFinder().find(o, n) if t.examples]
-    assert len(tests) == len(objs)
-    for t in tests:
-        t.globs = {"jb": jb, "np": np}
-        out = []
-        runner = doctest.DocTestRunner(optionflags=doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE)
-        runner.run(t, out=out.append)
-        assert runner.summarize(verbose=False).failed == 0, "".join(out)
-
-
-def test_docstring_example_of_fit_track(setup):
+def test_docstring_example_of_fit_track(setup, run_docstring_examples):
     """jb.fit_track's example (tests/test_docs.py leaves it here): the fixture's shapes, its compilation."""
-    _run_docstring_examples([(jb.fit_track, "jaxboom.fit_track")])
+    run_docstring_examples([(jb.fit_track, "jaxboom.fit_track")])
