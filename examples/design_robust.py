@@ -4,7 +4,8 @@ A thrower's release varies from throw to throw (here: 1 m/s of speed, 0.5 rev/s 
 degrees of layover, direction and disc angle, 1 degree of elevation; one standard deviation
 each). ``jaxboom.design(objective="accuracy")`` minimises the mean squared distance of the catch
 point from the thrower over a cloud of 256 such throws, flown as one vmapped, differentiated
-batch at every step, by moving the blade pitch and coning and the nominal speed and layover.
+batch at every step, by moving the blade pitch and coning and the nominal layover (the speed
+mostly shifts the mean catch point, which the start already has at the thrower).
 The design is then measured on 4096 fresh throws that the optimiser never saw (another seed).
 Prints before and after, and draws both nominal flights and the two catch-point clouds.
 
@@ -25,7 +26,7 @@ import numpy as np  # noqa: E402
 
 import jaxboom as jb  # noqa: E402
 
-FREE = ("pitch", "coning", "speed", "layover")
+FREE = ("pitch", "coning", "layover")
 
 
 def stats(m):
@@ -58,7 +59,7 @@ def main():
         free=FREE,
         n_throws=args.train,
         steps=args.steps,
-        learning_rate=0.03,
+        learning_rate=0.02,
         integrator=integ,
         progress=True,
     )

@@ -23,7 +23,9 @@ of ``relu(|p_c - catch| - return_radius)^2``, ``relu(min_range - range)^2`` and
 The method: every free variable x in [lo, hi] is x = lo + (hi - lo)(1 - cos(pi s)) / 2 of an
 unbounded s (as in :func:`jaxboom.aim`); one compiled call gives the flight metrics and their
 forward-mode Jacobian in s (one tangent per free variable through the fused engine), the
-objective's gradient is the chain rule through it, and optax's Adam steps in s. The result is
+objective's gradient is the chain rule through it, normalised to unit length (so that the
+steps where a penalty acts, with gradients a hundred times larger, do not dominate Adam's
+moments for tens of steps after it is met), and optax's Adam steps in s. The result is
 the best *feasible* iterate (penalties zero and the flights returned), or, when no iterate is
 feasible, the one with the lowest penalised objective, with a message saying so. A step after
 which the flights no longer return is rejected: the iterate goes halfway back towards the last
@@ -487,6 +489,9 @@ def design(
         halvings = 0
         s_good = s
         g = jnp.einsum("nm,nmk->k", dm, jac)
+        # unit length: Adam's moments then weigh the steps where a penalty acts (gradients ~100x
+        # larger) like the others, and their memory does not push on long after it is met
+        g = g / jnp.maximum(jnp.linalg.norm(g), 1e-300)
         upd, state = opt.update(g, state, s)
         s = s + lr_scale * upd
     if best is None:
