@@ -291,7 +291,7 @@ def design(
     catch_height: float = 1.5,
     return_radius: float = 2.0,
     min_range: float | None = None,
-    min_height: float = 1.0,
+    min_height: float | None = None,
     n_throws: int | None = None,
     throw_errors: dict | None = None,
     seed: int = 0,
@@ -329,7 +329,9 @@ def design(
             ``"fast_catch"``: the starting flight's range, so that it cannot come back sooner by
             going less far; the event's line is 20 m. Else none).
         min_height: m; a flight that dips below this before the catch is penalised (a dip
-            that skims the ground ends in it when the design moves on).
+            that skims the ground ends in it when the design moves on). Default 1 m for one
+            throw; none for a cloud, whose perturbed throws dip as they may (its steps must
+            keep returning as often as at the start instead).
         n_throws: the cloud's size (default 256 for ``"accuracy"``, else 1: the nominal throw).
             With more than one, every flight is a perturbed throw (``throw_errors``, ``seed``:
             the same cloud at every step).
@@ -398,12 +400,15 @@ def design(
     check_scalar("design", "catch_height", catch_height)
     if min_range is not None:
         check_scalar("design", "min_range", min_range, lo=0.0)
-    check_scalar("design", "min_height", min_height, lo=0.0, lo_open=False)
+    if min_height is not None:
+        check_scalar("design", "min_height", min_height, lo=0.0, lo_open=False)
     t_max = float(case.t_max) + 4.0 if t_max is None else t_max
     check_scalar("design", "t_max", t_max, lo=0.0)
     if n_throws is None:
         n_throws = 256 if objective == "accuracy" else 1
     n_throws = check_count("design", "n_throws", n_throws)
+    if min_height is None and n_throws == 1:
+        min_height = 1.0
     seed = check_count("design", "seed", seed, lo=0)
     errors = _check_errors("design", THROW_ERRORS if throw_errors is None else throw_errors)
     c = real_array("design", "catch", catch)
@@ -443,7 +448,8 @@ def design(
         pen = 0.0 if kind == "accuracy" else jnp.mean(jax.nn.relu(m.catch_error_m - return_radius) ** 2)
         if min_r is not None:
             pen = pen + jnp.mean(jax.nn.relu(min_r - m.range_m) ** 2)
-        pen = pen + jnp.mean(jax.nn.relu(min_height - m.low_m) ** 2)
+        if min_height is not None:
+            pen = pen + jnp.mean(jax.nn.relu(min_height - m.low_m) ** 2)
         return obj + penalty * pen, (obj, pen)
 
     value_grad = jax.jit(jax.value_and_grad(total, has_aux=True))
