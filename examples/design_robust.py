@@ -9,7 +9,7 @@ mostly shifts the mean catch point, which the start already has at the thrower).
 The design is then measured on 4096 fresh throws that the optimiser never saw (another seed).
 Prints before and after, and draws both nominal flights and the two catch-point clouds.
 
-    python examples/design_robust.py [--train 256] [--test 4096] [--steps 10] [--out docs/design_robust.png]
+    python examples/design_robust.py [--train 256] [--test 4096] [--steps 5] [--out docs/design_robust.png]
 
 Coarse quadrature (4 Gauss points per blade, 2 inflow iterations) and flights at rtol 1e-4,
 so that it runs in tens of minutes on two cores.
@@ -47,7 +47,7 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--train", type=int, default=256)
     ap.add_argument("--test", type=int, default=4096)
-    ap.add_argument("--steps", type=int, default=10)
+    ap.add_argument("--steps", type=int, default=5)
     ap.add_argument("--out", default="docs/design_robust.png")
     args = ap.parse_args()
     case = jb.load_case("quad", n_elements=4, inflow_iterations=2)
@@ -59,7 +59,7 @@ def main():
         free=FREE,
         n_throws=args.train,
         steps=args.steps,
-        learning_rate=0.02,
+        learning_rate=0.005,
         integrator=integ,
         progress=True,
     )

@@ -192,7 +192,7 @@ class DesignResult(NamedTuple):
         metrics_start: the same at the start.
         feasible: the result returns: penalties zero, and every flight coming down through catch
             height after its far point (a cloud: 95% of its flights, or as many as at the start
-            if fewer, but at least half). A step that returns less often than the start (or 95%)
+            less 2 points if fewer, but at least half). A step that returns less often than that
             is rejected and halved back.
         iterations: Adam steps taken.
         history: (objective, penalty) at every iterate, start first.
@@ -467,7 +467,9 @@ def design(
         if start is None:
             if not math.isfinite(tot):
                 raise ValueError("design: the starting flight gives a non-finite objective; check the case and throw")
-            keep = min(need, frac_ret)  # steps must return as often as the start did (or 95% of a cloud)
+            # steps must return as often as the start did (or 95% of a cloud), a cloud within its
+            # sampling noise: 2 points, about one standard error of a 10% loss rate over 256 throws
+            keep = min(need, frac_ret - (0.02 if n_throws > 1 else 0.0))
         ok = math.isfinite(tot) and frac_ret >= keep
         feas = ok and pen == 0.0 and frac_ret >= min(need, max(keep, 0.5))
         if start is None:
