@@ -3,8 +3,8 @@
 A thrower's release varies from throw to throw (here: 1 m/s of speed, 0.5 rev/s of spin, 2
 degrees of layover, direction and disc angle, 1 degree of elevation; one standard deviation
 each). ``jaxboom.design(objective="accuracy")`` minimises the mean squared distance of the catch
-point from the thrower over a cloud of 256 such throws, flown as one vmapped, differentiated
-batch at every step, by moving the blade pitch and coning and the nominal layover (the speed
+point from the thrower (saturating at 5 m, as the event's rings do) over a cloud of 256 such
+throws, flown as one vmapped, differentiated batch at every step, by moving the blade pitch and coning and the nominal layover (the speed
 mostly shifts the mean catch point, which the start already has at the thrower).
 The design is then measured on 4096 fresh throws that the optimiser never saw (another seed).
 Prints before and after, and draws both nominal flights and the two catch-point clouds.
@@ -59,7 +59,7 @@ def main():
         free=FREE,
         n_throws=args.train,
         steps=args.steps,
-        learning_rate=0.005,
+        learning_rate=0.01,
         integrator=integ,
         progress=True,
     )

@@ -8,8 +8,10 @@ objective while the boomerang keeps coming back:
 - ``"fast_catch"``: the catch time t_c, s (the Fast Catch event: five throws and catches, each
   past the 20 m line); the range may not fall below the start's (or ``min_range``);
 - ``"time_aloft"``: -t_c, s (Maximum Time Aloft, with the catch kept at the thrower);
-- ``"accuracy"``: the mean of |p_c - catch|^2, m^2, over a cloud of perturbed throws (the
-  Accuracy event scores the landing point's distance from the centre); the cloud is one
+- ``"accuracy"``: the mean over a cloud of perturbed throws of s^2 (1 - exp(-d^2 / s^2)), m^2,
+  d = |p_c - catch| and s = :data:`ACCURACY_SCALE` (5 m): d^2 for the misses that matter,
+  saturating for a throw that is lost, as the Accuracy event's rings do (a lost throw's
+  "catch point" is its closest approach, and its gradient says little). The cloud is one
   vmapped, differentiated batch of flights, so the design is robust and not tuned to one throw;
 - or a callable ``objective(metrics) -> scalar`` of :class:`DesignMetrics` (batched: one row
   per throw), so users can write their own.
@@ -57,6 +59,10 @@ OBJECTIVES = ("fast_catch", "time_aloft", "accuracy")
 #: one standard deviation of a thrower's release errors (m/s, rev/s, degrees), for ``accuracy``
 #: and :func:`catch_cloud`; independent Gaussians
 THROW_ERRORS = {"speed": 1.0, "spin": 0.5, "layover": 2.0, "elevation": 1.0, "direction": 2.0, "disc_angle": 2.0}
+
+#: m: the accuracy objective's per-throw loss s^2 (1 - exp(-d^2 / s^2)) is d^2 for misses well
+#: under s and saturates at s^2 beyond it
+ACCURACY_SCALE = 5.0
 
 _METRIC_NAMES = ("t_catch_s", "catch_x_m", "catch_y_m", "catch_error_m", "range_m", "top_m", "low_m", "catch_speed_mps")
 
@@ -277,7 +283,10 @@ def _builtin(kind: str, m: DesignMetrics):
         return jnp.mean(m.t_catch_s)
     if kind == "time_aloft":
         return -jnp.mean(m.t_catch_s)
-    return jnp.mean(m.catch_error_m**2)
+    # saturating at ACCURACY_SCALE, as the event's rings do: a throw that is lost (no catch
+    # crossing, its closest approach metres away) weighs like a bad miss, not like 100 good ones
+    d2 = m.catch_error_m**2
+    return jnp.mean(ACCURACY_SCALE**2 * -jnp.expm1(-d2 / ACCURACY_SCALE**2))
 
 
 def design(
