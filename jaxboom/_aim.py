@@ -115,6 +115,17 @@ def catch_point(t, position, reached, catch_height: float = 1.5):
     return xy, jnp.where(found, tc, t[j]), found
 
 
+def box_x(lo, hi, s):
+    """The bounded map x = lo + (hi - lo)(1 - cos(pi s)) / 2 of an unbounded s (shared with design)."""
+    return lo + (hi - lo) * 0.5 * (1 - jnp.cos(math.pi * s))
+
+
+def box_s(x0, lo, hi) -> np.ndarray:
+    """An s that :func:`box_x` maps to ``x0`` (kept 1e-6 of the box inside its ends)."""
+    frac = np.clip((np.asarray(x0) - np.asarray(lo)) / np.asarray(hi - lo), 1e-6, 1 - 1e-6)
+    return np.arccos(1 - 2 * frac) / math.pi
+
+
 def resolve_bounds(who: str, names: tuple, bounds, start: dict, defaults: dict) -> dict:
     """{name: (lo, hi)} for the free ``names``: ``bounds`` where given, else ``defaults``.
 
@@ -267,8 +278,7 @@ def aim(
     hi = jnp.asarray([box[k][1] for k in free])
 
     x0 = np.array([float(getattr(throw, k)) for k in free])
-    frac = np.clip((x0 - np.asarray(lo)) / np.asarray(hi - lo), 1e-6, 1 - 1e-6)
-    s0 = jnp.asarray(np.arccos(1 - 2 * frac) / math.pi)
+    s0 = jnp.asarray(box_s(x0, lo, hi))
     prob = _Problem(
         model=model,
         throw=Throw(*(jnp.asarray(v, float) for v in throw)),
@@ -324,7 +334,7 @@ class _Problem(eqx.Module):
     catch_height: float = eqx.field(static=True)
 
     def to_x(self, s):
-        return self.lo + (self.hi - self.lo) * 0.5 * (1 - jnp.cos(math.pi * s))
+        return box_x(self.lo, self.hi, s)
 
     def catch(self, x):
         from ._fly import fly

@@ -46,7 +46,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ._aim import AIM_VARIABLES, catch_point, check_free_names, resolve_bounds
+from ._aim import AIM_VARIABLES, box_s, box_x, catch_point, check_free_names, resolve_bounds
 from ._body import Throw
 from ._cases import MODEL_FIELDS, Case, Rebuild, load_case, model_builder
 from ._checks import check_count, check_scalar, real_array
@@ -135,7 +135,7 @@ class _Problem(eqx.Module):
     catch_height: float = eqx.field(static=True)
 
     def to_x(self, s):
-        return self.lo + (self.hi - self.lo) * 0.5 * (1 - jnp.cos(math.pi * s))
+        return box_x(self.lo, self.hi, s)
 
     def build(self, x):
         k = len(self.free_model)
@@ -271,11 +271,6 @@ def _resolve_case(who: str, case) -> Case:
 
 def _x0_of(values: dict, throw: Throw, order) -> np.ndarray:
     return np.array([values[k] if k in MODEL_FIELDS else float(getattr(throw, k)) for k in order])
-
-
-def _s_of(x0, lo, hi) -> np.ndarray:
-    frac = np.clip((x0 - np.asarray(lo)) / np.asarray(hi - lo), 1e-6, 1 - 1e-6)
-    return np.arccos(1 - 2 * frac) / math.pi
 
 
 def _builtin(kind: str, m: DesignMetrics):
@@ -444,7 +439,7 @@ def design(
     )
     kind = objective if isinstance(objective, str) else None
     x0 = _x0_of(values, throw, order)
-    s = jnp.asarray(_s_of(x0, lo, hi))
+    s = jnp.asarray(box_s(x0, lo, hi))
     first = _metrics_and_jac(prob, s)
     if min_range is None and kind == "fast_catch":
         min_range = 0.999 * float(np.min(np.asarray(first[0])[:, 4]))
