@@ -4,12 +4,21 @@ Hubbard & Moore (Sports Engineering, 2014) solved for the release conditions tha
 boomerang exactly to the thrower; :func:`aim` does the same for any body model
 (:class:`jaxboom.models.BladeElement`) by gradients through the whole flight.
 
-The residual is the horizontal catch point (m, world axes) minus the target: the position where
-the flight comes *down* through ``catch_height`` after its farthest point, linear between dense
-saves (``save_dt``), so the crossing's time and position are differentiable in the release.
+The catch point (m, world axes) is where the flight comes *down* through ``catch_height`` after
+its farthest point, on the cubic Hermite interpolant of the dense saves (``save_dt``; positions
+and velocities), so the crossing's time and position are differentiable in the release
+(:func:`catch_point`). Which crossing that is can jump as the
+release changes, so the solver does not work on it: it works on the flight's nearest approach to
+the catch point on the way back (:func:`closest_approach`, a 3-vector whose length is a
+continuous function of the release, zero exactly when the flight passes through the catch
+point), and stops when the crossing lies within ``0.2 tol`` of the catch point.
 The free release variables move inside their bounds through a smooth map
 ``x = lo + (hi - lo) (1 - cos(pi s)) / 2`` of an unbounded s (periodic, so the solver can never
-leave the box), and optimistix's Levenberg-Marquardt solves in s with forward-mode Jacobians.
+leave the box). The solver is Levenberg-Marquardt, host-side, one jitted flight with its
+forward-mode Jacobian per trial point: a single compilation, shared with the tolerance table.
+(optimistix's Levenberg-Marquardt, used before, compiled the flight a second time inside its
+loop; that compilation took 170 s and once aborted a CI worker. ``docs/aim_and_design.md``
+gives the measurements.)
 
 The tolerance table is the Jacobian of the catch point at the solution in natural units: metres
 of catch-point movement per 1 m/s of speed, 1 rev/s of spin and 1 degree of each angle.
@@ -52,7 +61,7 @@ class AimResult(NamedTuple):
     - ``iterations``; ``message``: plain words;
     - ``tolerance``: {variable: (dx, dy, |d|)}, metres of catch-point movement per unit
       (m/s, rev/s or degree) at the solution; ``jacobian`` (2, k) the same numbers;
-    - ``first_guess``: the throw aim started from.
+    - ``first_guess``: the throw aim started from; ``scanned``: throws flown around it first.
 
     Attributes:
         throw: the aimed :class:`jaxboom.Throw`.
@@ -65,6 +74,8 @@ class AimResult(NamedTuple):
         tolerance: {variable: (dx, dy, |d|)}, m per m/s, rev/s or degree.
         jacobian: (2, k), d(catch point)/d(free variables) in those units.
         first_guess: the throw aim started from.
+        scanned: throws flown around the first guess before the solve (0: none; see ``scan``
+            of :func:`aim`).
 
     Example:
         >>> case = jb.load_case("quad", n_elements=4, inflow_iterations=2)   # coarse quadrature, for speed
@@ -86,15 +97,20 @@ class AimResult(NamedTuple):
     tolerance: dict
     jacobian: np.ndarray
     first_guess: Throw
+    scanned: int = 0
 
 
-def catch_point(t, position, reached, catch_height: float = 1.5):
+def catch_point(t, position, reached, catch_height: float = 1.5, velocity=None):
     """(xy (2,), t_catch, found) of the last downward crossing of catch height after the far point.
 
-    ``t`` (n,), ``position`` (n, 3), ``reached`` (n,) bool: dense saves of one flight. Linear
-    between the two saves around the crossing, so the result is differentiable in the saved
-    states. When the flight never comes down through catch height, the point returned is the
-    closest approach after the far point (``found`` False), still a smooth function of the flight.
+    ``t`` (n,), ``position`` (n, 3), ``reached`` (n,) bool: dense saves of one flight. Between the
+    two saves around the crossing the path is the cubic Hermite interpolant of the positions and
+    ``velocity`` (n, 3) (m/s; three Newton steps from the chord's crossing), or the chord when
+    ``velocity`` is None. Either way the result is differentiable in the saved states; the
+    chord's slope jumps by O(save interval) where the crossing passes a save, the Hermite
+    interpolant's by O(interval^3), so its derivatives agree with finite differences. When the
+    flight never comes down through catch height, the point returned is the closest approach
+    after the far point (``found`` False), still a smooth function of the flight.
     """
     p = jnp.where(reached[:, None], position, position[0])
     idx = jnp.arange(p.shape[0])
@@ -107,8 +123,26 @@ def catch_point(t, position, reached, catch_height: float = 1.5):
     i = jnp.maximum(i, 0)
     dz = z[i] - z[i + 1]
     s = z[i] / jnp.where(found, dz, 1.0)
-    pc = p[i] + s * (p[i + 1] - p[i])
-    tc = t[i] + s * (t[i + 1] - t[i])
+    h = t[i + 1] - t[i]
+    if velocity is None:
+        pc = p[i] + s * (p[i + 1] - p[i])
+    else:
+        v = jnp.where(reached[:, None], velocity, 0.0)
+        p0, p1, v0, v1 = p[i], p[i + 1], v[i] * h, v[i + 1] * h
+        for _ in range(3):  # Newton on the Hermite cubic z(s) = catch height, from the chord's s
+            s2 = s * s
+            zs = (2 * s2 * s - 3 * s2 + 1) * z[i] + (s2 * s - 2 * s2 + s) * v0[2]
+            zs = zs + (-2 * s2 * s + 3 * s2) * z[i + 1] + (s2 * s - s2) * v1[2]
+            dzs = (6 * s2 - 6 * s) * (z[i] - z[i + 1]) + (3 * s2 - 4 * s + 1) * v0[2] + (3 * s2 - 2 * s) * v1[2]
+            s = jnp.clip(s - zs / jnp.where(found & (dzs < 0), dzs, -1.0), 0.0, 1.0)
+        s2 = s * s
+        pc = (
+            (2 * s2 * s - 3 * s2 + 1) * p0
+            + (s2 * s - 2 * s2 + s) * v0
+            + (-2 * s2 * s + 3 * s2) * p1
+            + (s2 * s - s2) * v1
+        )
+    tc = t[i] + s * h
     d = jnp.where(reached & (idx >= i_far), jnp.linalg.norm(p - p[0], axis=-1), jnp.inf)
     j = jnp.argmin(d)
     xy = jnp.where(found, pc[:2], p[j, :2])
@@ -188,6 +222,7 @@ def aim(
     t_max: float = 8.0,
     tol: float = 0.05,
     max_iter: int = 40,
+    scan: int = 64,
     rtol: float | None = None,
     save_dt: float = 0.01,
     wind=None,
@@ -207,7 +242,13 @@ def aim(
         catch_height: the height of the catch, m.
         t_max: s, the longest flight.
         tol: catch error (m) that counts as converged.
-        max_iter: Levenberg-Marquardt steps.
+        max_iter: the most flights the Levenberg-Marquardt solve may fly (each trial point is one
+            flight with its forward-mode Jacobian; a rejected trial counts).
+        scan: when the first guess misses the catch point by more than 1 m (or never comes down
+            through catch height), fly this many throws around it first, in one batched call,
+            and start the solve from the one that passes nearest (0: never). They spread
+            +-30% in speed and spin, +-10 degrees in layover, direction and disc angle and +-5
+            degrees in elevation, inside the bounds (:data:`SCAN_SPREAD`).
         rtol: the flights' relative tolerance (default as in :func:`jaxboom.fly`: 1e-6 in
             float64).
         atol: the flights' absolute tolerance (default 1e-6 in float64).
@@ -216,11 +257,14 @@ def aim(
         save_dt: s between the dense saves the crossing is interpolated from.
         wind: steady wind (m/s, world axes), (3,).
 
-    The residual is the horizontal catch point minus ``catch``: where the flight comes down
-    through ``catch_height`` after its farthest point (linear between the saves, so it is
-    differentiable in the release). The free variables move inside their bounds through
-    x = lo + (hi - lo) (1 - cos(pi s)) / 2 of an unbounded s, and optimistix's
-    Levenberg-Marquardt solves in s with forward-mode Jacobians through the flight.
+    The catch point is where the flight comes down through ``catch_height`` after its farthest
+    point (:func:`catch_point`). The solve works on the flight's nearest approach to the catch
+    point on the way back (:func:`closest_approach`), which, unlike the crossing, never jumps as
+    the release changes, and stops when the crossing lies within ``0.2 tol`` of the catch point.
+    When the first guess misses by more than 1 m, ``scan`` throws around it are flown first and
+    the solve starts from the nearest. The free variables move inside their bounds through
+    x = lo + (hi - lo) (1 - cos(pi s)) / 2 of an unbounded s; Levenberg-Marquardt (Marquardt
+    scaling, host-side) solves in s with forward-mode Jacobians through the flight.
 
     Returns:
         An :class:`AimResult`. It never raises for a throw that does not come back: ``returned``
@@ -263,6 +307,7 @@ def aim(
         check_scalar("aim", name, v, lo=0.0)
     check_scalar("aim", "catch_height", catch_height)
     max_iter = check_count("aim", "max_iter", max_iter)
+    scan = check_count("aim", "scan", scan, lo=0, hi=100_000)
     if float(t_max) / float(save_dt) > 1e6:
         raise ValueError(f"aim: save_dt must be >= t_max / 1e6 = {float(t_max) / 1e6:g} s (at most 1e6 saves)")
     c = real_array("aim", "catch", catch)
@@ -278,7 +323,7 @@ def aim(
     hi = jnp.asarray([box[k][1] for k in free])
 
     x0 = np.array([float(getattr(throw, k)) for k in free])
-    s0 = jnp.asarray(box_s(x0, lo, hi))
+    s0 = box_s(x0, np.asarray(lo), np.asarray(hi))
     prob = _Problem(
         model=model,
         throw=Throw(*(jnp.asarray(v, float) for v in throw)),
@@ -292,30 +337,163 @@ def aim(
         integrator=opts,
         catch_height=float(catch_height),
     )
-    s_end, n_steps = _solve(prob, s0, int(max_iter), float(0.2 * tol))
-    x = prob.to_x(s_end)
-    (xy, (tc, found)), jac = _catch_and_jac(prob, x)
-    r = np.asarray(xy - target)
+    first = _evaluate(prob, s0)
+    if not first.finite:
+        raise ValueError("aim: the first guess gives a non-finite flight; check the model and the throw")
+    start, n_scanned = first, 0
+    if scan and not (first.found and np.linalg.norm(first.xy - np.asarray(target)) < 1.0):
+        start, n_scanned = _scan_start(prob, first, box, int(scan))
+    ev, n_evals = _levenberg_marquardt(prob, start, int(max_iter), float(tol))
+    x = np.asarray(ev.x)
+    r = ev.xy - np.asarray(target)
     err = float(np.linalg.norm(r))
-    found = bool(found)
+    found = ev.found
     conv = found and err < tol
-    names = dict(zip(free, np.asarray(x), strict=True))
+    names = dict(zip(free, x, strict=True))
     aimed = throw.replace(**{k: float(v) for k, v in names.items()}).validate()
-    J = np.asarray(jac)
+    J = ev.jac_xy
     table = {k: (float(J[0, i]), float(J[1, i]), float(np.hypot(J[0, i], J[1, i]))) for i, k in enumerate(free)}
     at_bound = [k for k in free if min(names[k] - box[k][0], box[k][1] - names[k]) < 1e-3 * (box[k][1] - box[k][0])]
     if conv:
-        msg = f"comes back to {err:.3f} m of the catch point at {float(tc):.2f} s"
+        msg = f"comes back to {err:.3f} m of the catch point at {ev.t_catch:.2f} s"
     elif not found:
         msg = (
             "no throw found within the bounds comes down through catch height after its far point;"
-            " the closest is returned"
+            f" the closest is returned (it passes {ev.miss_m:.2f} m from the catch point)"
         )
     else:
         msg = f"closest catch found is {err:.2f} m from the catch point (tolerance {tol} m)"
         if at_bound:
             msg += f"; {', '.join(at_bound)} at a bound: widen it"
-    return AimResult(aimed, r, err, found, conv, int(n_steps), msg, table, J, throw)
+    return AimResult(aimed, r, err, found, conv, int(n_evals), msg, table, J, throw, n_scanned)
+
+
+def closest_approach(t, position, reached, point, catch_height: float = 1.5):
+    """(q - point (3,), t_q): the point q of the flight nearest ``point`` (x, y) at catch height,
+    on the way back (after the far point), linear between the dense saves.
+
+    Unlike the crossing of :func:`catch_point`, whose choice of crossing can jump as the release
+    changes, the distance of the nearest approach is a continuous function of the release
+    everywhere; it is zero exactly when the flight passes through the catch point. :func:`aim`
+    solves on it.
+    """
+    target = jnp.concatenate([point, jnp.asarray([catch_height], position.dtype)])
+    idx = jnp.arange(position.shape[0])
+    horiz = jnp.where(reached, jnp.hypot(position[:, 0], position[:, 1]), -1.0)
+    i_far = jnp.argmax(horiz)
+    a, b = position[:-1], position[1:]
+    d = b - a
+    dd = jnp.sum(d * d, axis=-1)
+    u = jnp.clip(jnp.sum((target - a) * d, axis=-1) / jnp.where(dd > 0, dd, 1.0), 0.0, 1.0)
+    q = a + u[:, None] * d
+    dist2 = jnp.sum((q - target) ** 2, axis=-1)
+    ok = reached[1:] & (idx[:-1] >= i_far)
+    i = jnp.argmin(jnp.where(ok, dist2, jnp.inf))
+    # a flight that ends at its far point (it lands on the way out) has no segment after it: the
+    # nearest approach is the far point itself
+    any_ok = jnp.any(ok)
+    qi = jnp.where(any_ok, q[i], position[i_far])
+    ti = jnp.where(any_ok, t[i] + u[i] * (t[i + 1] - t[i]), t[i_far])
+    return qi - target, ti
+
+
+class _Evaluation(NamedTuple):
+    """One flight of :func:`aim`'s solve, in host numbers."""
+
+    s: np.ndarray  # the unbounded variables
+    x: np.ndarray  # the release variables, natural units
+    r3: np.ndarray  # nearest approach minus the catch point (3,), m
+    jac3: np.ndarray  # d r3 / d s (3, k)
+    xy: np.ndarray  # the crossing of catch height (or nearest approach), (2,) m
+    jac_xy: np.ndarray  # d xy / d x (2, k), natural units
+    t_catch: float
+    found: bool
+
+    @property
+    def miss_m(self) -> float:
+        return float(np.linalg.norm(self.r3))
+
+    @property
+    def finite(self) -> bool:
+        return bool(np.all(np.isfinite(self.r3)) and np.all(np.isfinite(self.jac3)) and np.all(np.isfinite(self.xy)))
+
+
+def _evaluate(prob, s) -> _Evaluation:
+    s = np.asarray(s, float)
+    x, r3, jx3, xy, jxy, tc, found = (np.asarray(a) for a in _catch_and_jac(prob, jnp.asarray(s)))
+    lo, hi = np.asarray(prob.lo), np.asarray(prob.hi)
+    dxds = (hi - lo) * 0.5 * math.pi * np.sin(math.pi * s)
+    return _Evaluation(s, x, r3, jx3 * dxds, xy, jxy, float(tc), bool(found))
+
+
+#: how far :func:`aim`'s scan spreads around the first guess: ("rel", f) moves a value by up to
+#: +-f of itself, ("abs", d) by up to +-d (degrees)
+SCAN_SPREAD = {
+    "speed": ("rel", 0.3),
+    "spin": ("rel", 0.3),
+    "layover": ("abs", 10.0),
+    "elevation": ("abs", 5.0),
+    "direction": ("abs", 10.0),
+    "disc_angle": ("abs", 10.0),
+}
+
+
+def _scan_start(prob, first: _Evaluation, box: dict, n: int):
+    """(the evaluation to start the solve from, throws flown): ``n`` throws spread around the first
+    guess (:data:`SCAN_SPREAD`, a fixed pseudo-random pattern, inside the bounds) in one batched
+    flight; the one whose flight passes nearest the catch point, if nearer than the guess."""
+    u = np.random.default_rng(20140101).uniform(-1.0, 1.0, (n, len(prob.free)))
+    X = np.empty_like(u)
+    for i, k in enumerate(prob.free):
+        kind, w = SCAN_SPREAD[k]
+        x0 = first.x[i]
+        half = w * abs(x0) if kind == "rel" else w
+        lo, hi = box[k]
+        X[:, i] = np.clip(x0 + half * u[:, i], lo + 1e-6 * (hi - lo), hi - 1e-6 * (hi - lo))
+    miss = np.asarray(_scan_miss(prob, jnp.asarray(X)))
+    miss = np.where(np.isfinite(miss), miss, np.inf)
+    j = int(np.argmin(miss))
+    if not miss[j] < first.miss_m:
+        return first, n
+    lo, hi = np.asarray(prob.lo), np.asarray(prob.hi)
+    ev = _evaluate(prob, box_s(X[j], lo, hi))
+    return (ev if ev.finite and ev.miss_m < first.miss_m else first), n
+
+
+def _levenberg_marquardt(prob, start: _Evaluation, max_evals: int, tol: float):
+    """Levenberg-Marquardt on the nearest-approach residual, one flight (and its forward-mode
+    Jacobian) per trial point, host-side: (best evaluation, flights flown).
+
+    Marquardt scaling; a step that does not reduce the miss distance is rejected and the damping
+    raised; no step moves an s by more than 0.25 (a quarter of its bounds). It stops when the
+    crossing of catch height lies within ``0.2 tol`` of the catch point, after ``max_evals``
+    flights, or when the damping has grown past use (no throw within the bounds does better).
+    """
+    best, n = start, 1
+    lam = 1e-3
+    target = np.asarray(prob.target)
+    while n < max_evals:
+        if best.found and np.linalg.norm(best.xy - target) < 0.2 * tol:
+            break
+        J, r = best.jac3, best.r3
+        A = J.T @ J
+        g = J.T @ r
+        D = np.diag(np.maximum(np.diag(A), 1e-12 * max(np.max(np.diag(A)), 1e-300)))
+        step = -np.linalg.solve(A + lam * D, g)
+        big = np.max(np.abs(step))
+        if big > 0.25:
+            step *= 0.25 / big
+        if not np.all(np.isfinite(step)) or big < 1e-12:
+            break
+        trial = _evaluate(prob, best.s + step)
+        n += 1
+        if trial.finite and trial.miss_m < best.miss_m:
+            best, lam = trial, max(lam / 3.0, 1e-9)
+        else:
+            lam *= 4.0
+            if lam > 1e8:
+                break
+    return best, n
 
 
 class _Problem(eqx.Module):
@@ -336,31 +514,36 @@ class _Problem(eqx.Module):
     def to_x(self, s):
         return box_x(self.lo, self.hi, s)
 
-    def catch(self, x):
-        from ._fly import fly
 
-        th = self.throw.replace(**{k: x[i] for i, k in enumerate(self.free)})
-        f = fly(self.model, th, self.t_max, ts=self.ts, wind=self.wind, integrator=self.integrator, devices=1)
-        xy, tc, found = catch_point(f.t, f.position, f.reached, self.catch_height)
-        return xy, (tc, found)
+@eqx.filter_jit
+def _catch_and_jac(prob: _Problem, s):
+    """One flight from s: the nearest approach (3,), the crossing (2,) and their forward-mode
+    Jacobians in the release variables x (natural units), in one pass of k tangents."""
+    x = prob.to_x(s)
 
+    from ._fly import fly
 
-def _residual(s, prob: _Problem):
-    xy, aux = prob.catch(prob.to_x(s))
-    return xy - prob.target, aux
+    def f(x_):
+        th = prob.throw.replace(**{k: x_[i] for i, k in enumerate(prob.free)})
+        fl = fly(prob.model, th, prob.t_max, ts=prob.ts, wind=prob.wind, integrator=prob.integrator, devices=1)
+        xy, tc, found = catch_point(fl.t, fl.position, fl.reached, prob.catch_height, fl.state.velocity)
+        r3, _ = closest_approach(fl.t, fl.position, fl.reached, prob.target, prob.catch_height)
+        return (r3, xy), (r3, xy, tc, found)
+
+    (j3, jxy), (r3, xy, tc, found) = jax.jacfwd(f, has_aux=True)(x)
+    return x, r3, j3, xy, jxy, tc, found
 
 
 @eqx.filter_jit
-def _solve(prob: _Problem, s0, max_iter: int, atol: float):
-    import optimistix as optx
+def _scan_miss(prob: _Problem, X):
+    """(n,) m: how near each of n throws (rows of X, natural units) passes the catch point on the
+    way back, all flown in one batched call."""
+    from ._fly import fly
 
-    solver = optx.LevenbergMarquardt(rtol=1e-8, atol=atol)
-    sol = optx.least_squares(_residual, solver, s0, args=prob, has_aux=True, max_steps=max_iter, throw=False)
-    return sol.value, sol.stats["num_steps"]
-
-
-@eqx.filter_jit
-def _catch_and_jac(prob: _Problem, x):
-    """The catch point and its forward-mode Jacobian in x (one pass, len(x) tangents)."""
-    jac, out = jax.jacfwd(lambda x_: (lambda o: (o[0], o))(prob.catch(x_)), has_aux=True)(x)
-    return out, jac
+    th = prob.throw.replace(**{k: X[:, i] for i, k in enumerate(prob.free)})
+    th = Throw(*(jnp.broadcast_to(v, X.shape[:1]) for v in th))
+    fl = fly(prob.model, th, prob.t_max, ts=prob.ts, wind=prob.wind, integrator=prob.integrator, devices=1)
+    r3 = jax.vmap(lambda p, r: closest_approach(prob.ts, p, r, prob.target, prob.catch_height)[0])(
+        fl.position, fl.reached
+    )
+    return jnp.linalg.norm(r3, axis=-1)

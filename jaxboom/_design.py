@@ -17,7 +17,8 @@ objective while the boomerang keeps coming back:
   per throw), so users can write their own.
 
 The catch point p_c and time t_c are those of :func:`jaxboom._aim.catch_point`: where the flight
-comes down through catch height after its farthest point, linear between dense saves. The
+comes down through catch height after its farthest point, on the cubic Hermite interpolant of
+the dense saves (positions and velocities). The
 constraints enter as quadratic penalties, ``penalty`` (objective units per m^2) times the mean
 of ``relu(|p_c - catch| - return_radius)^2``, ``relu(min_range - range)^2`` and
 ``relu(min_height - lowest height before the catch)^2``.
@@ -101,7 +102,7 @@ class DesignMetrics(NamedTuple):
 
 def _flight_metrics(t, position, velocity, reached, target, catch_height):
     """The float metrics (8,) and ``returned`` of one flight's dense saves."""
-    xy, tc, found = catch_point(t, position, reached, catch_height)
+    xy, tc, found = catch_point(t, position, reached, catch_height, velocity)
     p = jnp.where(reached[:, None], position, position[0])
     horiz = jnp.hypot(p[:, 0], p[:, 1])
     rng = jnp.max(horiz)

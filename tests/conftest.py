@@ -39,3 +39,18 @@ def run_docstring_examples():
     """The examples of public objects whose compilation a test module already paid for
     (``tests/test_docs.py`` leaves them to that module: ``RUN_ELSEWHERE``)."""
     return _run_docstring_examples
+
+
+@pytest.fixture(scope="module", autouse=True)
+def _free_compilations_after_each_module():
+    """Drop JAX's compiled executables when a test module ends.
+
+    Each module compiles its own solves once and shares them between its tests; no module uses
+    another's. Without this a pytest-xdist worker keeps every module's executables (the
+    forward-mode flights of aim, design and the fits are large) for the whole run.
+    """
+    yield
+    import gc
+
+    jax.clear_caches()
+    gc.collect()

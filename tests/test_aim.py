@@ -1,11 +1,12 @@
 """jaxboom.aim: the release that comes back, and its tolerance table (issue 13)."""
 
 import jax
+import jax.numpy as jnp
 import numpy as np
 import pytest
 
 import jaxboom as jb
-from jaxboom._aim import catch_point
+from jaxboom._aim import catch_point, closest_approach
 
 jax.config.update("jax_enable_x64", True)
 
@@ -23,7 +24,8 @@ def aimed(case):
 
 
 def aim_result(case, guess, **kw):
-    return jb.aim(case.model, guess, free=("speed", "layover"), t_max=case.t_max, max_iter=10, **kw)
+    kw = dict(max_iter=10) | kw
+    return jb.aim(case.model, guess, free=("speed", "layover"), t_max=case.t_max, **kw)
 
 
 def test_aim_brings_it_back(case, aimed):
@@ -75,6 +77,65 @@ def test_no_throw_in_the_bounds_comes_back(case):
     assert not r.converged
     assert "bound" in r.message or "no throw" in r.message
     assert 7.0 <= float(r.throw.speed) <= 9.0
+
+
+def test_aim_from_a_poor_guess_scans_then_solves(case, aimed):
+    """The issue's poor guess for two free variables: 20% too fast and 5 degrees too much layover.
+
+    Its flight crashes on the way out; the solve from it alone stalls at the landing point, 10 m
+    away (measured). The scan of 64 throws around it finds a returning one to start from.
+    """
+    th = case.throw
+    poor = th.replace(speed=float(th.speed) * 1.2, layover=float(th.layover) + 5.0)
+    r = aim_result(case, poor, max_iter=20)
+    assert r.scanned == 64
+    assert r.converged and r.returned and r.error_m < 0.05, r.message
+    assert r.throw.speed == pytest.approx(float(aimed.throw.speed), abs=0.5)  # the same solution
+    assert r.throw.layover == pytest.approx(float(aimed.throw.layover), abs=1.0)
+    with pytest.raises(ValueError, match="scan"):
+        aim_result(case, poor, scan=-1)
+
+
+def _arc(t, out=10.0, period=4.0):
+    """A flight around a circle through the origin (diameter ``out``), climbing: z = 1.3 + 0.1 t."""
+    a = 2 * np.pi * t / period
+    x = out / 2 * (1 - np.cos(a))
+    y = out / 2 * np.sin(a)
+    return np.stack([x, y, 1.3 + 0.1 * t], axis=-1)
+
+
+def test_closest_approach_on_the_way_back():
+    """Nearest approach after the far point, linear between saves, against brute force on the
+    exact curve (a million points; the chords between saves 0.01 s apart cut inside it by up to 1.5e-4 m)."""
+    t = np.linspace(0.0, 4.0, 401)
+    p = _arc(t)
+    reached = np.ones(t.shape, bool)
+    fine_t = np.linspace(2.0, 4.0, 1_000_001)  # after the far point (t = 2)
+    fine = _arc(fine_t)
+    for c in ([0.0, 0.0], [5.0, -5.3], [3.0, -4.0]):
+        target = np.array([*c, 1.5])
+        k = np.argmin(np.sum((fine - target) ** 2, axis=1))
+        r, tq = closest_approach(jnp.asarray(t), jnp.asarray(p), jnp.asarray(reached), jnp.asarray(c))
+        # the miss distance to the chords' accuracy; the point itself less well (the minimum is
+        # flat along the track)
+        assert float(jnp.linalg.norm(r)) == pytest.approx(np.linalg.norm(fine[k] - target), abs=2e-4)
+        np.testing.assert_allclose(np.asarray(r), fine[k] - target, atol=3e-3)
+        assert float(tq) == pytest.approx(fine_t[k], abs=2e-3)
+    # the circle comes back near the origin at z = 1.7: it is not the release point (0, 0, 1.3)
+    r, _ = closest_approach(jnp.asarray(t), jnp.asarray(p), jnp.asarray(reached), jnp.asarray([0.0, 0.0]))
+    assert float(jnp.linalg.norm(r)) > 0.15
+
+
+def test_closest_approach_of_a_flight_that_lands_on_the_way_out():
+    """Regression: a flight whose last save is its far point has no segment after it; the
+    nearest approach is that point, not the release (which sits at the catch point)."""
+    t = np.linspace(0.0, 4.0, 401)
+    p = _arc(t)
+    reached = t <= 1.0  # lands at t = 1, still going out
+    p = np.where(reached[:, None], p, np.inf)
+    r, tq = closest_approach(jnp.asarray(t), jnp.asarray(p), jnp.asarray(reached), jnp.asarray([0.0, 0.0]))
+    np.testing.assert_allclose(np.asarray(r), p[100] - [0.0, 0.0, 1.5], atol=1e-9)
+    assert float(tq) == pytest.approx(1.0)
 
 
 def test_aim_refuses_bad_input(case):

@@ -65,7 +65,7 @@ _TRIPWIRES = (
     ("jaxboom._fly", "solve_body"),
     ("jaxboom._fit", "_core_jit"),
     ("jaxboom._fit", "_core_batch_jit"),
-    ("jaxboom._aim", "_solve"),
+    ("jaxboom._aim", "_scan_miss"),
     ("jaxboom._track", "_solve"),
     ("jaxboom._aim", "_catch_and_jac"),
     ("jaxboom._design", "_metrics_and_jac"),
