@@ -146,7 +146,7 @@ def test_accuracy_on_a_cloud_matches_catch_cloud(case):
     cloud = jb.catch_cloud(case, n=4, seed=3, chunk=4, t_max=12.0)
     np.testing.assert_allclose(res.metrics_start.catch_error_m, cloud.catch_error_m, rtol=0, atol=5e-3)
     s2 = jb._design.ACCURACY_SCALE**2
-    expect = float(np.mean(s2 * (1 - np.exp(-cloud.catch_error_m**2 / s2))))  # the saturating loss
+    expect = float(np.mean(s2 * (1 - np.exp(-(cloud.catch_error_m**2) / s2))))  # the saturating loss
     assert res.objective_start == pytest.approx(expect, rel=1e-3)
     assert res.metrics.catch_error_m.shape == (4,)
 
