@@ -58,7 +58,7 @@ class AimResult(NamedTuple):
     - ``residual_m``: catch point minus target (x, y), m; ``error_m``: its length;
       ``returned``: whether the flight comes down through catch height at all;
     - ``converged``: the error is below ``tol`` (and the flight returned);
-    - ``iterations``; ``message``: plain words;
+    - ``iterations``: flights the solve flew; ``message``: plain words;
     - ``tolerance``: {variable: (dx, dy, |d|)}, metres of catch-point movement per unit
       (m/s, rev/s or degree) at the solution; ``jacobian`` (2, k) the same numbers;
     - ``first_guess``: the throw aim started from; ``scanned``: throws flown around it first.
@@ -69,7 +69,7 @@ class AimResult(NamedTuple):
         error_m: |residual_m|, m.
         returned: whether the flight comes down through catch height after its far point.
         converged: ``error_m < tol`` and returned.
-        iterations: Levenberg-Marquardt steps taken.
+        iterations: flights the Levenberg-Marquardt solve flew (trial points, rejected ones included).
         message: plain words.
         tolerance: {variable: (dx, dy, |d|)}, m per m/s, rev/s or degree.
         jacobian: (2, k), d(catch point)/d(free variables) in those units.
@@ -246,7 +246,8 @@ def aim(
             flight with its forward-mode Jacobian; a rejected trial counts).
         scan: when the first guess misses the catch point by more than 1 m (or never comes down
             through catch height), fly this many throws around it first, in one batched call,
-            and start the solve from the one that passes nearest (0: never). They spread
+            and start the solve from the one that passes nearest, then (if that solve has not
+            converged after 8 flights) from the next nearest, up to 4 starts (0: never). They spread
             +-30% in speed and spin, +-10 degrees in layover, direction and disc angle and +-5
             degrees in elevation, inside the bounds (:data:`SCAN_SPREAD`).
         rtol: the flights' relative tolerance (default as in :func:`jaxboom.fly`: 1e-6 in
@@ -340,10 +341,10 @@ def aim(
     first = _evaluate(prob, s0)
     if not first.finite:
         raise ValueError("aim: the first guess gives a non-finite flight; check the model and the throw")
-    start, n_scanned = first, 0
+    starts, n_scanned = [first], 0
     if scan and not (first.found and np.linalg.norm(first.xy - np.asarray(target)) < 1.0):
-        start, n_scanned = _scan_start(prob, first, box, int(scan))
-    ev, n_evals = _levenberg_marquardt(prob, start, int(max_iter), float(tol))
+        starts, n_scanned = _scan_starts(prob, first, box, int(scan)), int(scan)
+    ev, n_evals = _multistart(prob, starts, int(max_iter), float(tol))
     x = np.asarray(ev.x)
     r = ev.xy - np.asarray(target)
     err = float(np.linalg.norm(r))
@@ -438,10 +439,16 @@ SCAN_SPREAD = {
 }
 
 
-def _scan_start(prob, first: _Evaluation, box: dict, n: int):
-    """(the evaluation to start the solve from, throws flown): ``n`` throws spread around the first
-    guess (:data:`SCAN_SPREAD`, a fixed pseudo-random pattern, inside the bounds) in one batched
-    flight; the one whose flight passes nearest the catch point, if nearer than the guess."""
+#: starts the solve tries after a scan (the nearest throws first), and its flights per start
+N_STARTS, FLIGHTS_PER_START = 4, 8
+
+
+def _scan_starts(prob, first: _Evaluation, box: dict, n: int) -> list:
+    """Where to start the solve from: the first guess and ``n`` throws spread around it
+    (:data:`SCAN_SPREAD`, a fixed pseudo-random pattern, inside the bounds), flown in one batched
+    call; the :data:`N_STARTS` whose flights pass nearest the catch point, nearest first. Only
+    the first of them is flown again here (with its Jacobian); the others lazily, as
+    ``(s,)`` tuples, when the solve reaches them."""
     u = np.random.default_rng(20140101).uniform(-1.0, 1.0, (n, len(prob.free)))
     X = np.empty_like(u)
     for i, k in enumerate(prob.free):
@@ -452,12 +459,36 @@ def _scan_start(prob, first: _Evaluation, box: dict, n: int):
         X[:, i] = np.clip(x0 + half * u[:, i], lo + 1e-6 * (hi - lo), hi - 1e-6 * (hi - lo))
     miss = np.asarray(_scan_miss(prob, jnp.asarray(X)))
     miss = np.where(np.isfinite(miss), miss, np.inf)
-    j = int(np.argmin(miss))
-    if not miss[j] < first.miss_m:
-        return first, n
     lo, hi = np.asarray(prob.lo), np.asarray(prob.hi)
-    ev = _evaluate(prob, box_s(X[j], lo, hi))
-    return (ev if ev.finite and ev.miss_m < first.miss_m else first), n
+    cands = [(miss[j], (box_s(X[j], lo, hi),)) for j in np.argsort(miss)[:N_STARTS] if np.isfinite(miss[j])]
+    cands.append((first.miss_m, first))
+    cands.sort(key=lambda c: c[0])
+    return [c[1] for c in cands[:N_STARTS]]
+
+
+def _multistart(prob, starts: list, max_evals: int, tol: float):
+    """Levenberg-Marquardt from each start in turn (at most :data:`FLIGHTS_PER_START` flights
+    each when there are several) until one converges or ``max_evals`` flights are flown:
+    (the best evaluation: converged, else the nearest miss; flights flown)."""
+    target = np.asarray(prob.target)
+    done = lambda e: e.found and np.linalg.norm(e.xy - target) < tol
+    best, n = None, 1  # the first guess's flight
+    for st in starts:
+        if n >= max_evals:
+            break
+        if isinstance(st, tuple):  # a scanned throw: fly it with its Jacobian now
+            st = _evaluate(prob, st[0])
+            n += 1
+            if not st.finite:
+                continue
+        cap = max_evals - n if len(starts) == 1 else min(FLIGHTS_PER_START, max_evals - n)
+        ev, k = _levenberg_marquardt(prob, st, max(cap, 1), tol)
+        n += k
+        if best is None or (done(ev), -ev.miss_m) > (done(best), -best.miss_m):
+            best = ev
+        if done(best):
+            break
+    return best, max(n, 1)
 
 
 def _levenberg_marquardt(prob, start: _Evaluation, max_evals: int, tol: float):
@@ -469,7 +500,7 @@ def _levenberg_marquardt(prob, start: _Evaluation, max_evals: int, tol: float):
     crossing of catch height lies within ``0.2 tol`` of the catch point, after ``max_evals``
     flights, or when the damping has grown past use (no throw within the bounds does better).
     """
-    best, n = start, 1
+    best, n = start, 0
     lam = 1e-3
     target = np.asarray(prob.target)
     while n < max_evals:

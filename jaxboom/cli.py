@@ -336,7 +336,8 @@ def _aim(args: argparse.Namespace) -> int:
     }
     out = pathlib.Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    print(f"{case.name}: {res.message} ({res.iterations} Levenberg-Marquardt steps)")
+    scanned = f"{res.scanned} throws scanned, " if res.scanned else ""
+    print(f"{case.name}: {res.message} ({scanned}{res.iterations} flights in the Levenberg-Marquardt solve)")
     print("release      first guess      aimed")
     for k in AIM_VARIABLES:
         unit = AIM_VARIABLES[k][0]
@@ -351,6 +352,7 @@ def _aim(args: argparse.Namespace) -> int:
         returned=res.returned,
         error_m=res.error_m,
         iterations=res.iterations,
+        scanned=res.scanned,
         message=res.message,
         first_guess={k: float(v) for k, v in guess._asdict().items()},
         aimed={k: float(v) for k, v in res.throw._asdict().items()},
