@@ -476,7 +476,7 @@ def _multistart(prob, starts: list, max_evals: int, tol: float):
     for st in starts:
         if n >= max_evals:
             break
-        if isinstance(st, tuple):  # a scanned throw: fly it with its Jacobian now
+        if not isinstance(st, _Evaluation):  # a scanned throw, (s,): fly it with its Jacobian now
             st = _evaluate(prob, st[0])
             n += 1
             if not st.finite:

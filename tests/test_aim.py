@@ -149,3 +149,37 @@ def test_aim_refuses_bad_input(case):
         jb.aim(jb.models.Strip(), case.throw)
     with pytest.raises(ValueError, match="disc orientation"):
         jb.aim(case.model, case.throw.replace(layover=80.0, disc_angle=-25.0))
+
+
+def test_multistart_moves_on_when_a_start_stalls(monkeypatch):
+    """The solve from the nearest scanned throw stalls: the next start is flown and solved, the
+    converged one is returned, and the flights are counted against max_iter (no flights here:
+    the solve and the evaluation are stand-ins)."""
+    import jaxboom._aim as A
+
+    target = np.zeros(2)
+
+    def ev(s, miss, found=True):
+        xy = np.array([miss, 0.0])
+        return A._Evaluation(
+            np.atleast_1d(s), np.atleast_1d(s), np.array([miss, 0, 0]), np.eye(3, 1), xy, np.eye(2, 1), 7.0, found
+        )
+
+    outcome = {0.1: ev(0.1, 0.4), 0.2: ev(0.2, 0.001)}  # start s -> where its solve ends
+    solved = []
+
+    def fake_lm(prob, start, max_evals, tol):
+        solved.append((float(start.s[0]), max_evals))
+        return outcome[float(start.s[0])], min(max_evals, 8)
+
+    monkeypatch.setattr(A, "_levenberg_marquardt", fake_lm)
+    monkeypatch.setattr(A, "_evaluate", lambda prob, s: ev(float(np.atleast_1d(s)[0]), 0.9))
+    prob = type("P", (), {"target": target})()
+    best, n = A._multistart(prob, [ev(0.1, 0.5), (np.array([0.2]),), (np.array([0.3]),)], 40, 0.05)
+    assert float(best.s[0]) == 0.2 and best.miss_m == pytest.approx(0.001)
+    assert solved == [(0.1, A.FLIGHTS_PER_START), (0.2, A.FLIGHTS_PER_START)]  # the third never flown
+    assert n == 1 + 8 + 1 + 8, (n, solved)
+    # the budget stops it: only the first start fits in 9 flights
+    solved.clear()
+    best, n = A._multistart(prob, [ev(0.1, 0.5), (np.array([0.2]),)], 9, 0.05)
+    assert solved == [(0.1, 8)] and float(best.s[0]) == 0.1 and n == 9
