@@ -276,8 +276,9 @@ def aim(
             ``free``/``bounds`` of the wrong type.
         ValueError: an unknown, repeated or missing free variable; bounds that are not
             finite pairs with lo < hi, or that exclude the first guess; a batched throw; a
-            non-positive ``t_max``, ``save_dt`` or ``tol``, or ``max_iter < 1``; a bad
-            ``catch`` or ``wind``; or a throw out of range.
+            non-positive ``t_max``, ``save_dt`` or ``tol``, ``max_iter < 1`` or ``scan < 0``; a
+            bad ``catch`` or ``wind``; a throw out of range; or a first guess whose flight is not
+            finite.
 
     Example:
         >>> case = jb.load_case("quad", n_elements=4, inflow_iterations=2)   # coarse quadrature, for speed
