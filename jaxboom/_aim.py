@@ -17,7 +17,7 @@ The free release variables move inside their bounds through a smooth map
 leave the box). The solver is Levenberg-Marquardt, host-side, one jitted flight with its
 forward-mode Jacobian per trial point: a single compilation, shared with the tolerance table.
 (optimistix's Levenberg-Marquardt, used before, compiled the flight a second time inside its
-loop; that compilation took 170 s and once aborted a CI worker. ``docs/aim_and_design.md``
+loop; that compilation took 174-188 s and once aborted a CI worker. ``docs/aim_and_design.md``
 gives the measurements.)
 
 The tolerance table is the Jacobian of the catch point at the solution in natural units: metres
@@ -108,7 +108,7 @@ def catch_point(t, position, reached, catch_height: float = 1.5, velocity=None):
     ``velocity`` (n, 3) (m/s; three Newton steps from the chord's crossing), or the chord when
     ``velocity`` is None. Either way the result is differentiable in the saved states; the
     chord's slope jumps by O(save interval) where the crossing passes a save, the Hermite
-    interpolant's by O(interval^3), so its derivatives agree with finite differences. When the
+    interpolant's by O(interval^3), so the save interval no longer limits its derivative. When the
     flight never comes down through catch height, the point returned is the closest approach
     after the far point (``found`` False), still a smooth function of the flight.
     """

@@ -104,6 +104,34 @@ def _arc(t, out=10.0, period=4.0):
     return np.stack([x, y, 1.3 + 0.1 * t], axis=-1)
 
 
+def test_catch_crossing_on_the_hermite_interpolant():
+    """The downward crossing of catch height on a path known exactly: z = 1.3 + 0.1 t + 2 sin(pi t / 4)
+    around the circle of ``_arc``. With the velocities, the crossing is found to O(dt^4) (the
+    chord: O(dt^2)): saves 0.1 s apart put it within 1e-5 m (measured 1.6e-6), the chord 3.6e-3 m."""
+    T = 8.0
+
+    def path(t):
+        p = _arc(t, period=T)
+        p[:, 2] += 2 * np.sin(np.pi * t / 4)
+        return p
+
+    def vel(t, e=1e-6):
+        return (path(t + e) - path(t - e)) / (2 * e)
+
+    t = np.linspace(0.0, T, 81)
+    fine_t = np.linspace(4.0, T, 4_000_001)
+    z = path(fine_t)[:, 2] - 1.5
+    k = np.nonzero((z[:-1] >= 0) & (z[1:] < 0))[0][-1]
+    exact = path(fine_t[k : k + 1])[0]
+    args = (jnp.asarray(t), jnp.asarray(path(t)), jnp.ones(t.shape, bool), 1.5)
+    xy_h, tc_h, found = catch_point(*args, jnp.asarray(vel(t)))
+    xy_c, tc_c, _ = catch_point(*args)
+    assert bool(found)
+    assert float(jnp.linalg.norm(xy_h - exact[:2])) < 1e-5
+    assert float(tc_h) == pytest.approx(fine_t[k], abs=1e-5)
+    assert 1e-4 < float(jnp.linalg.norm(xy_c - exact[:2])) < 1e-2  # the chord is coarser
+
+
 def test_closest_approach_on_the_way_back():
     """Nearest approach after the far point, linear between saves, against brute force on the
     exact curve (a million points; the chords between saves 0.01 s apart cut inside it by up to 1.5e-4 m)."""
