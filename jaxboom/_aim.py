@@ -134,7 +134,8 @@ def catch_point(t, position, reached, catch_height: float = 1.5, velocity=None):
             zs = (2 * s2 * s - 3 * s2 + 1) * z[i] + (s2 * s - 2 * s2 + s) * v0[2]
             zs = zs + (-2 * s2 * s + 3 * s2) * z[i + 1] + (s2 * s - s2) * v1[2]
             dzs = (6 * s2 - 6 * s) * (z[i] - z[i + 1]) + (3 * s2 - 4 * s + 1) * v0[2] + (3 * s2 - 2 * s) * v1[2]
-            s = jnp.clip(s - zs / jnp.where(found & (dzs < 0), dzs, -1.0), 0.0, 1.0)
+            ok = found & (dzs < 0)  # descending there; else keep the iterate (no step, no tangent)
+            s = jnp.where(ok, jnp.clip(s - zs / jnp.where(ok, dzs, -1.0), 0.0, 1.0), s)
         s2 = s * s
         pc = (
             (2 * s2 * s - 3 * s2 + 1) * p0
