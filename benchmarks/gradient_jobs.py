@@ -12,7 +12,7 @@
    free). Target: a catch error under 0.1 m within 30 s. The first guess is timed cold
    (compilation included) and warm, the others warm.
 
-Both run on the coarse quadrature (4 Gauss points, 2 inflow iterations) and, unless
+Both run on the coarse quadrature (4 Gauss points, 4 inflow iterations) and, unless
 ``--skip-full``, on the preset's own (8 Gauss points, 5 inflow iterations). Prints a table and
 writes JSON. Tests never run this.
 """
@@ -116,7 +116,7 @@ def main():
     ap.add_argument("--out", default="benchmarks/results/gradient_jobs.json")
     args = ap.parse_args()
     out = {}
-    configs = [("coarse (4 Gauss points, 2 inflow iterations)", dict(n_elements=4, inflow_iterations=2))]
+    configs = [("coarse (4 Gauss points, 4 inflow iterations)", dict(n_elements=4, inflow_iterations=4))]
     if not args.skip_full:
         configs.append(("preset (8 Gauss points, 5 inflow iterations)", {}))
     for label, kw in configs:

@@ -8,7 +8,7 @@ and after, and draws both flights (top view, height, speed and spin).
 
     python examples/design_fast_catch.py [--steps 40] [--out docs/design_fast_catch.png]
 
-The quadrature is coarse (4 Gauss points per blade, 2 inflow iterations) so that the run takes
+The quadrature is coarse (4 Gauss points per blade, 4 inflow iterations) so that the run takes
 minutes; the designed case is flown again at the preset's full quadrature at the end.
 """
 
@@ -32,7 +32,7 @@ def main():
     ap.add_argument("--min-range", type=float, default=None, help="m (default: the starting flight's range)")
     ap.add_argument("--out", default="docs/design_fast_catch.png")
     args = ap.parse_args()
-    case = jb.load_case("quad", n_elements=4, inflow_iterations=2)
+    case = jb.load_case("quad", n_elements=4, inflow_iterations=4)
     t0 = time.perf_counter()
     res = jb.design(
         case,

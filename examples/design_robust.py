@@ -12,7 +12,7 @@ Prints before and after, and draws both nominal flights and the two catch-point 
 
     python examples/design_robust.py [--train 256] [--test 4096] [--steps 5] [--out docs/design_robust.png]
 
-Coarse quadrature (4 Gauss points per blade, 2 inflow iterations) and flights at rtol 1e-4,
+Coarse quadrature (4 Gauss points per blade, 4 inflow iterations) and flights at rtol 1e-4,
 so that it runs in tens of minutes on two cores.
 """
 
@@ -51,7 +51,7 @@ def main():
     ap.add_argument("--steps", type=int, default=5)
     ap.add_argument("--out", default="docs/design_robust.png")
     args = ap.parse_args()
-    case = jb.load_case("quad", n_elements=4, inflow_iterations=2)
+    case = jb.load_case("quad", n_elements=4, inflow_iterations=4)
     integ = jb.Integrator(rtol=1e-4, atol=1e-4)
     t0 = time.perf_counter()
     res = jb.design(

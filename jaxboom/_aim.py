@@ -78,7 +78,7 @@ class AimResult(NamedTuple):
             of :func:`aim`).
 
     Example:
-        >>> case = jb.load_case("quad", n_elements=4, inflow_iterations=2)   # coarse quadrature, for speed
+        >>> case = jb.load_case("quad", n_elements=4, inflow_iterations=4)   # coarse quadrature, for speed
         >>> guess = case.throw.replace(speed=float(case.throw.speed) * 1.03)  # 3% too fast
         >>> res = jb.aim(case.model, guess, free=("speed", "layover"), t_max=case.t_max, max_iter=10)
         >>> res.returned, res.converged, res.first_guess == guess
@@ -282,7 +282,7 @@ def aim(
             finite.
 
     Example:
-        >>> case = jb.load_case("quad", n_elements=4, inflow_iterations=2)   # coarse quadrature, for speed
+        >>> case = jb.load_case("quad", n_elements=4, inflow_iterations=4)   # coarse quadrature, for speed
         >>> guess = case.throw.replace(speed=float(case.throw.speed) * 1.03)  # 3% too fast
         >>> res = jb.aim(case.model, guess, free=("speed", "layover"), t_max=case.t_max, max_iter=10)
         >>> res.converged, res.error_m < 0.05

@@ -366,7 +366,7 @@ def design(
             ``save_dt``; a bad ``catch``.
 
     Example:
-        >>> case = jb.load_case("quad", n_elements=4, inflow_iterations=2)   # coarse quadrature, for speed
+        >>> case = jb.load_case("quad", n_elements=4, inflow_iterations=4)   # coarse quadrature, for speed
         >>> res = jb.design(case, objective="fast_catch", free=("pitch", "speed", "layover"), steps=4,
         ...                 min_height=0.5, learning_rate=0.02)
         >>> res.feasible, res.objective < res.objective_start   # it comes back, and sooner

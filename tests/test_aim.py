@@ -13,8 +13,8 @@ jax.config.update("jax_enable_x64", True)
 
 @pytest.fixture(scope="module")
 def case():
-    """The quad preset on a coarser quadrature (4 Gauss points, 2 inflow iterations): 4x cheaper."""
-    return jb.load_case("quad", n_elements=4, inflow_iterations=2)
+    """The quad preset on a coarser quadrature (4 Gauss points, 4 inflow iterations): 4x cheaper."""
+    return jb.load_case("quad", n_elements=4, inflow_iterations=4)
 
 
 @pytest.fixture(scope="module")

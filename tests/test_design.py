@@ -20,7 +20,7 @@ FREE = ("pitch", "speed", "layover")
 
 @pytest.fixture(scope="module")
 def case():
-    return jb.load_case("quad", n_elements=4, inflow_iterations=2)
+    return jb.load_case("quad", n_elements=4, inflow_iterations=4)
 
 
 @pytest.fixture(scope="module")

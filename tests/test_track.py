@@ -21,7 +21,7 @@ OFFSET = (1.0, -0.5, 0.3)
 
 @pytest.fixture(scope="module")
 def setup():
-    case = jb.load_case("quad", n_elements=4, inflow_iterations=2)
+    case = jb.load_case("quad", n_elements=4, inflow_iterations=4)
     values, build = model_builder(case)
     truth_values = {"cl_scale": values["cl_scale"] * 1.04, "cd_scale": values["cd_scale"] * 0.95}
     true_case = case._replace(model=build(truth_values))

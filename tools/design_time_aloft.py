@@ -8,7 +8,7 @@ import jax
 jax.config.update("jax_enable_x64", True)
 import jaxboom as jb  # noqa: E402
 
-case = jb.load_case("quad", n_elements=4, inflow_iterations=2)
+case = jb.load_case("quad", n_elements=4, inflow_iterations=4)
 t0 = time.time()
 res = jb.design(
     case,

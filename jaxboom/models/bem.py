@@ -184,6 +184,13 @@ class BladeElement(eqx.Module):
         (dT/dv by forward-mode AD), then secant steps (the slope of T from the last two
         iterates), ``inflow_iterations`` in all. The loads returned are those at the last
         iterate: no value is carried over from an earlier evaluation or step.
+
+        Derivatives (``jax.lax.custom_root``): the iterations are not differentiated. The
+        tangent of the root is the implicit function theorem's, dv = -(dG/dv)^-1 (dG/dp) dp at
+        the solution, G's partial derivatives by AD (G is elementwise in v, so dG/dv is the
+        JVP along ones). Differentiating the unrolled iterations instead gave a tangent that
+        depends on the number of iterations, with the primal already converged: the secant
+        slope's derivative is a difference quotient of nearly equal loads.
         """
         vb = [jnp.asarray(a) for a in vb]
         Vd2 = vb[0] ** 2 + vb[1] ** 2
@@ -194,23 +201,39 @@ class BladeElement(eqx.Module):
         # (positive feedback) G may have no root, and the iterate must not run away
         R = jnp.sqrt(self.boomerang.disc_area / math.pi)
         vmax = 2 * jnp.sqrt(Vd2 + Vn * Vn) + jnp.abs(jnp.asarray(w[2])) * R + 1.0
-        v = jnp.zeros_like(Vd2)
-        (F, M), (dF, _) = jax.jvp(loads, (v,), (jnp.ones_like(v),))
-        slope = dF[2]
-        v_prev = v
-        for k in range(self.inflow_iterations):
-            if k:
-                F_new, M_new = loads(v)
-                dv = v - v_prev
-                ok = jnp.abs(dv) > 1e-12 * (1 + jnp.abs(v))
-                slope = jnp.where(ok, (F_new[2] - F[2]) / jnp.where(ok, dv, 1.0), slope)
-                F, M = F_new, M_new
+        floor = 1e-9 * rs
+
+        def momentum(v):  # 2 rho S v D and D
             D = jnp.sqrt(Vd2 + (Vn - v) ** 2 + 1e-30)
-            G = rs * v * D - F[2]
-            dG = rs * (D + v * (v - Vn) / D) - slope
-            dG = jnp.where(dG > 1e-9 * rs, dG, 1e-9 * rs)
+            return rs * v * D, D
+
+        def residual(v):
+            return momentum(v)[0] - loads(v)[0][2]
+
+        def iterate(_, v):
+            (F, _), (dF, _) = jax.jvp(loads, (v,), (jnp.ones_like(v),))
+            slope = dF[2]
             v_prev = v
-            v = jnp.clip(v - G / dG, -vmax, vmax)
+            for k in range(self.inflow_iterations):
+                if k:
+                    F_new, _ = loads(v)
+                    dv = v - v_prev
+                    ok = jnp.abs(dv) > 1e-12 * (1 + jnp.abs(v))
+                    slope = jnp.where(ok, (F_new[2] - F[2]) / jnp.where(ok, dv, 1.0), slope)
+                    F = F_new
+                mom, D = momentum(v)
+                G = mom - F[2]
+                dG = rs * (D + v * (v - Vn) / D) - slope
+                dG = jnp.where(dG > floor, dG, floor)
+                v_prev = v
+                v = jnp.clip(v - G / dG, -vmax, vmax)
+            return v
+
+        def tangent_solve(g, y):  # G is elementwise in v: its Jacobian is diagonal
+            d = g(jnp.ones_like(y))
+            return y / jnp.where(d > floor, d, floor)
+
+        v = jax.lax.custom_root(residual, jnp.zeros_like(Vd2), iterate, tangent_solve)
         F, M = loads(v)
         return v, F, M
 
