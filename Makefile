@@ -7,7 +7,7 @@ STAMP  := $(VENV)/.installed
 LOW_VENV  := .venv-lowest
 LOW_STAMP := $(LOW_VENV)/.installed
 
-.PHONY: demo test test-fast test-lowest lint docs derive figures bench clean
+.PHONY: demo test test-slow test-all test-fast test-lowest lint docs derive figures bench clean
 
 $(STAMP): pyproject.toml constraints.txt
 	$(PYTHON) -m venv $(VENV)
@@ -25,8 +25,16 @@ $(LOW_STAMP): pyproject.toml constraints-lowest.txt
 demo: $(STAMP)
 	$(VENV)/bin/jaxboom paper --out out
 
-## test: the whole suite (slow tail included), 2 workers
+## test: the suite without the slow tail (about 15 minutes on 2 cores), 2 workers
 test: $(STAMP)
+	$(PY) -m pytest -n 2 --dist loadfile --durations=20 -m "not slow"
+
+## test-slow: the slow tail only (long flights, diffrax references, whole jobs), 2 workers
+test-slow: $(STAMP)
+	$(PY) -m pytest -n 2 --dist loadfile --durations=20 -m slow
+
+## test-all: everything (test + test-slow in one run)
+test-all: $(STAMP)
 	$(PY) -m pytest -n 2 --dist loadfile --durations=20
 
 ## test-lowest: the suite again on the lowest supported versions (jax 0.8.1, ...), 2 workers, without
@@ -34,9 +42,8 @@ test: $(STAMP)
 test-lowest: $(LOW_STAMP)
 	$(LOW_VENV)/bin/python -m pytest -n 2 --dist loadfile --durations=10 -m "not slow"
 
-## test-fast: skip tests marked slow
-test-fast: $(STAMP)
-	$(PY) -m pytest -n 2 --dist loadfile -m "not slow"
+## test-fast: the same as test (kept for old scripts)
+test-fast: test
 
 ## bench: throughput against numba, scipy and naive JAX (installs the bench extra); benchmarks/results/
 bench: $(STAMP)

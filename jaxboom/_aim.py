@@ -26,6 +26,7 @@ of catch-point movement per 1 m/s of speed, 1 rev/s of spin and 1 degree of each
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from typing import NamedTuple
 
@@ -60,7 +61,8 @@ class AimResult(NamedTuple):
     - ``converged``: the error is below ``tol`` (and the flight returned);
     - ``iterations``: flights the solve flew; ``message``: plain words;
     - ``tolerance``: {variable: (dx, dy, |d|)}, metres of catch-point movement per unit
-      (m/s, rev/s or degree) at the solution; ``jacobian`` (2, k) the same numbers;
+      (m/s, rev/s or degree) at the solution, for the free variables (or all six with
+      ``table="all"``); ``jacobian`` (2, k) the same numbers, columns in the table's order;
     - ``first_guess``: the throw aim started from; ``scanned``: throws flown around it first.
 
     Attributes:
@@ -72,7 +74,7 @@ class AimResult(NamedTuple):
         iterations: flights the Levenberg-Marquardt solve flew (trial points, rejected ones included).
         message: plain words.
         tolerance: {variable: (dx, dy, |d|)}, m per m/s, rev/s or degree.
-        jacobian: (2, k), d(catch point)/d(free variables) in those units.
+        jacobian: (2, k), d(catch point)/d(the table's variables) in those units.
         first_guess: the throw aim started from.
         scanned: throws flown around the first guess before the solve (0: none; see ``scan``
             of :func:`aim`).
@@ -229,6 +231,7 @@ def aim(
     wind=None,
     atol: float | None = None,
     integrator: Integrator | None = None,
+    table: str = "free",
 ) -> AimResult:
     """The release that brings ``model``'s boomerang back to ``catch`` at catch height.
 
@@ -258,6 +261,9 @@ def aim(
             :class:`jaxboom.Integrator` (instead of ``rtol``/``atol``; not both).
         save_dt: s between the dense saves the crossing is interpolated from.
         wind: steady wind (m/s, world axes), (3,).
+        table: the tolerance table's variables: ``"free"`` (the free ones: their Jacobian comes
+            with the solve) or ``"all"`` (every variable of :data:`AIM_VARIABLES`, free ones
+            first: one more flight with six tangents at the solution, compiled once per shape).
 
     The catch point is where the flight comes down through ``catch_height`` after its farthest
     point (:func:`catch_point`). The solve works on the flight's nearest approach to the catch
@@ -278,8 +284,8 @@ def aim(
         ValueError: an unknown, repeated or missing free variable; bounds that are not
             finite pairs with lo < hi, or that exclude the first guess; a batched throw; a
             non-positive ``t_max``, ``save_dt`` or ``tol``, ``max_iter < 1`` or ``scan < 0``; a
-            bad ``catch`` or ``wind``; a throw out of range; or a first guess whose flight is not
-            finite.
+            bad ``catch`` or ``wind``; a ``table`` other than ``"free"`` or ``"all"``; a throw out of
+            range; or a first guess whose flight is not finite.
 
     Example:
         >>> case = jb.load_case("quad", n_elements=4, inflow_iterations=4)   # coarse quadrature, for speed
@@ -311,6 +317,8 @@ def aim(
     check_scalar("aim", "catch_height", catch_height)
     max_iter = check_count("aim", "max_iter", max_iter)
     scan = check_count("aim", "scan", scan, lo=0, hi=100_000)
+    if table not in ("free", "all"):
+        raise ValueError(f"aim: table must be 'free' or 'all', got {table!r}")
     if float(t_max) / float(save_dt) > 1e6:
         raise ValueError(f"aim: save_dt must be >= t_max / 1e6 = {float(t_max) / 1e6:g} s (at most 1e6 saves)")
     c = real_array("aim", "catch", catch)
@@ -354,8 +362,10 @@ def aim(
     conv = found and err < tol
     names = dict(zip(free, x, strict=True))
     aimed = throw.replace(**{k: float(v) for k, v in names.items()}).validate()
-    J = ev.jac_xy
-    table = {k: (float(J[0, i]), float(J[1, i]), float(np.hypot(J[0, i], J[1, i]))) for i, k in enumerate(free)}
+    J, cols = ev.jac_xy, free
+    if table == "all" and len(free) < len(AIM_VARIABLES):
+        J, cols = _table_all(prob, aimed)
+    table = {k: (float(J[0, i]), float(J[1, i]), float(np.hypot(J[0, i], J[1, i]))) for i, k in enumerate(cols)}
     at_bound = [k for k in free if min(names[k] - box[k][0], box[k][1] - names[k]) < 1e-3 * (box[k][1] - box[k][0])]
     if conv:
         msg = f"comes back to {err:.3f} m of the catch point at {ev.t_catch:.2f} s"
@@ -369,6 +379,17 @@ def aim(
         if at_bound:
             msg += f"; {', '.join(at_bound)} at a bound: widen it"
     return AimResult(aimed, r, err, found, conv, int(n_evals), msg, table, J, throw, n_scanned)
+
+
+def _table_all(prob: _Problem, aimed: Throw) -> tuple[np.ndarray, tuple]:
+    """(J (2, 6), names): the crossing's Jacobian in every release variable at ``aimed``, the
+    free ones first, by one flight with six tangents (``_catch_and_jac`` on a problem whose
+    free variables are all six; its box is centred on the throw, so s = 1/2 maps to it)."""
+    cols = prob.free + tuple(k for k in AIM_VARIABLES if k not in prob.free)
+    x = jnp.asarray([float(getattr(aimed, k)) for k in cols])
+    full = dataclasses.replace(prob, lo=x - 1.0, hi=x + 1.0, free=cols)
+    out = _catch_and_jac(full, jnp.full(len(cols), 0.5))
+    return np.asarray(out[4]), cols
 
 
 def closest_approach(t, position, reached, point, catch_height: float = 1.5):

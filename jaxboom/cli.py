@@ -326,7 +326,16 @@ def _aim(args: argparse.Namespace) -> int:
     if len(catch) != 2:
         raise SystemExit(f"jaxboom aim: --catch must be 'x,y' in metres, got {args.catch!r}")
     try:
-        res = aim(case.model, guess, free=free, catch=catch, t_max=case.t_max, max_iter=args.max_iter, wind=case.wind)
+        res = aim(
+            case.model,
+            guess,
+            free=free,
+            catch=catch,
+            t_max=case.t_max,
+            max_iter=args.max_iter,
+            wind=case.wind,
+            table=args.table,
+        )
     except ValueError as e:
         raise SystemExit(f"jaxboom aim: {e}") from None
     ts = np.linspace(0.0, case.t_max, int(round(case.t_max * 100)) + 1)
@@ -629,6 +638,12 @@ def main(argv: list[str] | None = None) -> int:
         a.add_argument(f"--{name}", type=float, default=None, help=f"first guess, {unit} (default: the case's)")
     a.add_argument("--catch", default="0,0", help="catch point x,y in metres (default the thrower, 0,0)")
     a.add_argument("--max-iter", type=int, default=30)
+    a.add_argument(
+        "--table",
+        choices=["all", "free"],
+        default="all",
+        help="tolerance table for every release variable (default; one more flight) or the free ones",
+    )
     a.add_argument("--out", default="out/aim")
     a.set_defaults(func=_aim)
     t = sub.add_parser(

@@ -95,6 +95,32 @@ def test_induced_velocity_solves_the_momentum_equation(cross):
     assert np.all(np.asarray(v * F[2]) >= 0)  # momentum theory: v has the sign of the thrust
 
 
+def test_induced_velocity_derivative_is_the_implicit_functions(cross):
+    """Regression: the tangent of the inflow came from differentiating the iterations, and so
+    depended on their number with the primal already converged (a secant slope's derivative is a
+    difference quotient of nearly equal loads; through a whole flight the catch point's JVP
+    moved by 0.6% between 5 and 12 iterations). Now it is the implicit function theorem's: the
+    same for 5 and 12 iterations, and equal to central differences of a converged solve."""
+    vb, w = _random_states(64)
+    vb = vb.at[:, 2].mul(0.2)
+
+    def v_of(m, s):  # inflow along a direction in (vb, omega, rho)
+        return BladeElement(cross, rho=m.rho + 0.05 * s, inflow_iterations=m.inflow_iterations).inflow_velocity(
+            tuple((vb + s * jnp.array([1.0, -0.5, 0.3])).T), tuple((w + s * jnp.array([0.2, 0.1, 2.0])).T)
+        )
+
+    five, twelve = BladeElement(cross), BladeElement(cross, inflow_iterations=12)
+    _, t5 = jax.jvp(lambda s: v_of(five, s), (0.0,), (1.0,))
+    _, t12 = jax.jvp(lambda s: v_of(twelve, s), (0.0,), (1.0,))
+    h = 1e-5
+    fd = (v_of(twelve, h) - v_of(twelve, -h)) / (2 * h)
+    np.testing.assert_allclose(np.asarray(t5), np.asarray(t12), rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(np.asarray(t12), np.asarray(fd), rtol=1e-6, atol=1e-9)
+    # and reverse mode (the custom root's tangent is linear, so it transposes)
+    g = jax.grad(lambda s: jnp.sum(v_of(twelve, s)))(0.0)
+    assert float(g) == pytest.approx(float(jnp.sum(t12)), rel=1e-9)
+
+
 @pytest.mark.parametrize("inflow", ["none", "momentum"])
 @pytest.mark.parametrize("tip_loss", ["none", "all"])
 def test_aerodynamics_never_add_energy(cross, inflow, tip_loss):
@@ -183,6 +209,7 @@ def test_spin_about_the_intermediate_axis_is_unstable():
     assert om[1, :, 2].min() > 19.99  # the major-axis spin stays
 
 
+@pytest.mark.slow
 def test_engine_matches_diffrax_reference():
     case = jb.load_case("smartboomerang_4w", n_elements=8, quadrature="gauss")
     st0 = initial_state(case.throw, 1)
@@ -227,6 +254,7 @@ def test_throw_sets_layover_disc_angle_speed_and_spin():
         )
 
 
+@pytest.mark.slow
 def test_mirror_image_flies_the_mirror_path():
     case = jb.load_case("smartboomerang_4w", n_elements=6, quadrature="gauss")
     right = case.model
@@ -251,6 +279,7 @@ def test_mirror_image_flies_the_mirror_path():
     np.testing.assert_allclose(np.asarray(fl.state.omega[:, 2]), -np.asarray(fr.state.omega[:, 2]), rtol=1e-7)
 
 
+@pytest.mark.slow
 def test_gradient_of_the_flight_matches_finite_differences():
     case = jb.load_case("smartboomerang_4w", n_elements=6, quadrature="gauss")
 

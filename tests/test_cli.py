@@ -203,3 +203,31 @@ def test_throw_without_flags_flies_a_returning_preset(tmp_path):
 def test_throw_case_refuses_strip_flags(tmp_path):
     with pytest.raises(SystemExit, match="--mass"):
         jaxboom.cli.main(["throw", "--case", "vee", "--mass", "90", "--out", str(tmp_path)])
+
+
+@pytest.mark.slow
+def test_aim_prints_the_release_and_the_whole_tolerance_table(tmp_path, capsys):
+    """``jaxboom aim --case FILE``: the release, the tolerance table of all six variables (the
+    default ``--table all``), aim.json and the figure (issue 13). The ``quad`` case on a coarse
+    quadrature (4 Gauss points per blade), from a guess 3% fast."""
+    import re
+
+    from jaxboom._cases import CASES
+
+    src = CASES["quad"].read_text().replace("n_elements = 8", "n_elements = 4")
+    src = re.sub(r'"\.\./polars/', f'"{(CASES["quad"].parent.parent / "polars").as_posix()}/', src)
+    case = tmp_path / "quad_coarse.toml"
+    case.write_text(src)
+    out = tmp_path / "aim"
+    guess = 22.85 * 1.03
+    rc = jaxboom.cli.main(["aim", "--case", str(case), "--speed", str(guess), "--out", str(out)])
+    printed = capsys.readouterr().out
+    assert rc == 0, printed
+    s = json.loads((out / "aim.json").read_text())
+    assert s["converged"] and s["error_m"] < 0.05
+    assert s["first_guess"]["speed"] == pytest.approx(guess)
+    assert s["aimed"]["spin"] == pytest.approx(13.31)  # not free: stays
+    assert set(s["tolerance_m_per_unit"]) == {"speed", "spin", "layover", "elevation", "direction", "disc_angle"}
+    assert all(0.0 < v < 20.0 for v in s["tolerance_m_per_unit"].values())
+    assert "per 1 rev/s  of spin" in printed and "per 1 deg    of disc_angle" in printed
+    assert (out / "aim.png").stat().st_size > 10_000

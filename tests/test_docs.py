@@ -19,7 +19,7 @@
      engine compiles per ``t1``) reuse its compilation, and so does the README. Those that
      cannot be cheap (an optimisation through flights, a sweep, the blade-element engine:
      10-60 s of compilation each) are listed in ``SLOW_DOCTESTS`` and run under the ``slow``
-     marker (``make test`` runs them, ``make test-fast`` and ``-m "not slow"`` do not).
+     marker (``make test-slow`` and ``make test-all`` run them, ``make test`` does not).
 3. The Python code blocks of ``README.md``, in the order of the README and in one namespace (a
    later block may use the names of an earlier one), from the repository root:
 

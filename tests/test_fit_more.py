@@ -18,6 +18,7 @@ TRUTH = {"cx0": 0.01, "cx1": 4.0, "cy1": 5.0}
 START = P.replace(cx0=0.013, cx1=2.8, cy1=6.5)  # 30% off
 
 
+@pytest.mark.slow
 def test_adam_decreases_the_loss():
     observed = jb.synthetic_observations(P, S, TS[:100], noise=0.1, seed=7)
     r = jb.fit(P.replace(cx0=0.011, cx1=3.6, cy1=5.3), S, TS[:100], observed, optimizer="adam", max_iter=25)
@@ -62,6 +63,7 @@ def test_calibration_of_standard_errors():
         assert abs(np.mean(z)) < 3 / np.sqrt(64) + 0.1, (f, np.mean(z))
 
 
+@pytest.mark.slow
 def test_cli_fit(tmp_path, capsys):
     from jaxboom.cli import main
 

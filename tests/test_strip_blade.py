@@ -245,7 +245,7 @@ def test_strip_with_tabulated_paper_polar_matches_strip():
 # --- transformations ---------------------------------------------------------------------
 
 
-@pytest.mark.parametrize("model", ["strip", "blade"])
+@pytest.mark.parametrize("model", ["strip", pytest.param("blade", marks=pytest.mark.slow)])
 def test_jit_vmap_grad(model):
     """grad of a flight with respect to (cx0, cx1, cy1) against central differences; vmap lanes.
 
