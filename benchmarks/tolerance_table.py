@@ -68,7 +68,8 @@ def main():
     ap.add_argument("--out", default="benchmarks/results/tolerance_table.json")
     a = ap.parse_args()
     rows = [measure(r) for r in a.rtols]
-    print(f"{'rtol':>7} {'variable':>9} {'table (m per unit)':>22} {'central diff':>22} {'rel_col':>8} {'rel_entry':>9} {'fd spread':>9}")
+    head = ("rtol", "variable", "table (m per unit)", "central diff", "rel_col", "rel_entry", "fd spread")
+    print(" ".join(f"{h:>{w}}" for h, w in zip(head, (7, 9, 22, 22, 8, 9, 9), strict=True)))
     for r in rows:
         for k, c in r["columns"].items():
             j, fd = c["jacobian"], c["fd_h2"]

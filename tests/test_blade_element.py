@@ -346,12 +346,19 @@ def test_semi_body_strip_loads_are_its_axisymmetric_special_case(n_wings):
     eps, e, beta = 0.8, 0.04, math.radians(3.0)
     cx0, cx1, cy1 = 0.08, 1.2, 3.6
     p = jb.Params.paper().replace(eps=eps, e=e, beta=beta, cx0=cx0, cx1=cx1, cy1=cy1, mu=rho * c * l * l / m)
-    a = np.linspace(-math.pi, math.pi, 18001)
+    # The strip model's angle is beta - atan2(v3, v2), in (beta - pi, beta + pi]; the polar's is
+    # in [-pi, pi]. The paper's law is not 2 pi-periodic, so the table holds it at the strip's
+    # angle: law(a + 2 pi) below a = beta - pi, with nodes 1e-9 rad either side of that jump.
+    # (Tabulated on [-pi, pi] as is, the two differed by 25% at states where an element of the
+    # retreating blade met the air within beta of the reverse-flow direction.)
+    cut = beta - math.pi
+    a = np.sort(np.concatenate([np.linspace(-math.pi, math.pi, 18001), [cut - 1e-9, cut + 1e-9]]))
+    aw = np.where(a > cut, a, a + 2 * math.pi)
     polar = jb.Polar(
         jnp.asarray(a),
-        jnp.asarray(cy1 * a),
+        jnp.asarray(cy1 * aw),
         jnp.asarray(a),
-        jnp.asarray(cx0 + cx1 * a * a),
+        jnp.asarray(cx0 + cx1 * aw * aw),
         jnp.asarray(a),
         jnp.zeros_like(jnp.asarray(a)),
     )
