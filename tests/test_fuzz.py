@@ -1609,6 +1609,11 @@ def _(v):
     jb.aim(args["model"], args["throw"])
 
 
+@bad("aim", "a tolerance table other than 'free' or 'all'", listed(["none", "ALL", "", "speed"]), ("table",))
+def _(v):
+    jb.aim(M(), T(), table=v)
+
+
 @bad("aim", "batched throw", st.integers(2, 5), ("throw",))
 def _(v):
     jb.aim(M(), T().replace(speed=np.full(v, 15.0)))
