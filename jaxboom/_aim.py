@@ -365,7 +365,7 @@ def aim(
     J, cols = ev.jac_xy, free
     if table == "all" and len(free) < len(AIM_VARIABLES):
         J, cols = _table_all(prob, aimed)
-    table = {k: (float(J[0, i]), float(J[1, i]), float(np.hypot(J[0, i], J[1, i]))) for i, k in enumerate(cols)}
+    per_unit = {k: (float(J[0, i]), float(J[1, i]), float(np.hypot(J[0, i], J[1, i]))) for i, k in enumerate(cols)}
     at_bound = [k for k in free if min(names[k] - box[k][0], box[k][1] - names[k]) < 1e-3 * (box[k][1] - box[k][0])]
     if conv:
         msg = f"comes back to {err:.3f} m of the catch point at {ev.t_catch:.2f} s"
@@ -378,7 +378,7 @@ def aim(
         msg = f"closest catch found is {err:.2f} m from the catch point (tolerance {tol} m)"
         if at_bound:
             msg += f"; {', '.join(at_bound)} at a bound: widen it"
-    return AimResult(aimed, r, err, found, conv, int(n_evals), msg, table, J, throw, n_scanned)
+    return AimResult(aimed, r, err, found, conv, int(n_evals), msg, per_unit, J, throw, n_scanned)
 
 
 def _table_all(prob: _Problem, aimed: Throw) -> tuple[np.ndarray, tuple]:
