@@ -328,7 +328,7 @@ def aim(
         w = real_array("aim", "wind", wind)
         if w.shape != (3,) or not np.all(np.isfinite(w)):
             raise ValueError(f"aim: wind must be 3 finite numbers (m/s, world axes), got {wind!r}")
-    target = jnp.asarray(catch, float).reshape(2)
+    target = jnp.asarray(catch, jnp.result_type(float)).reshape(2)
     ts = jnp.linspace(0.0, t_max, int(round(t_max / save_dt)) + 1)
     lo = jnp.asarray([box[k][0] for k in free])
     hi = jnp.asarray([box[k][1] for k in free])
@@ -337,12 +337,12 @@ def aim(
     s0 = box_s(x0, np.asarray(lo), np.asarray(hi))
     prob = _Problem(
         model=model,
-        throw=Throw(*(jnp.asarray(v, float) for v in throw)),
+        throw=Throw(*(jnp.asarray(v, jnp.result_type(float)) for v in throw)),
         lo=lo,
         hi=hi,
         target=target,
         ts=ts,
-        wind=None if wind is None else jnp.asarray(wind, float),
+        wind=None if wind is None else jnp.asarray(wind, jnp.result_type(float)),
         free=free,
         t_max=float(t_max),
         integrator=opts,

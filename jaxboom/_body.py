@@ -219,7 +219,7 @@ def initial_state(throw: Throw, hand: int = 1, xnp=jnp) -> BodyState:
     for a left-handed one: the mirror image in the vertical plane of the throw (y -> -y).
     """
     rad = math.pi / 180.0
-    th = [xnp.asarray(a, dtype=float) for a in throw]
+    th = [xnp.asarray(a, dtype=xnp.result_type(float)) for a in throw]
     th = xnp.broadcast_arrays(*th)
     speed, spin, lay, el, az, delta, height, blade = th
     lay, el, az, delta, blade = (a * rad for a in (lay, el, az, delta, blade))

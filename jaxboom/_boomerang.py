@@ -46,7 +46,7 @@ __all__ = ["Boomerang", "Elements"]
 
 
 def _blades(x, n, name):
-    a = jnp.asarray(real_array("Boomerang", name, x) if is_concrete(x) else x, dtype=float)
+    a = jnp.asarray(real_array("Boomerang", name, x) if is_concrete(x) else x, dtype=jnp.result_type(float))
     if a.ndim == 0:
         a = jnp.full((n,), a)
     if a.shape != (n,):
@@ -282,7 +282,7 @@ class Boomerang(eqx.Module):
         polar = naca0012() if polar is None else polar
         proto = cls(
             **b,
-            mass=jnp.asarray(mass, float),
+            mass=jnp.asarray(mass, jnp.result_type(float)),
             inertia=jnp.eye(3),
             polar=polar,
             disc_area=jnp.asarray(1.0),
@@ -294,7 +294,7 @@ class Boomerang(eqx.Module):
             cg, I = proto.mass_properties(tip_mass)
         else:
             _check_inertia(inertia)
-            cg, I = jnp.zeros(3), jnp.asarray(inertia, float)
+            cg, I = jnp.zeros(3), jnp.asarray(inertia, jnp.result_type(float))
         if centre:
             proto = eqx.tree_at(lambda m: m.root, proto, proto.root - cg)
         if disc_area is None:
@@ -302,7 +302,7 @@ class Boomerang(eqx.Module):
             tips = proto.root + proto.offset + proto.length[:, None] * el.span_dir[:, -1, :]
             R = jnp.max(jnp.hypot(tips[:, 0], tips[:, 1]))
             disc_area = math.pi * R * R
-        return eqx.tree_at(lambda m: (m.inertia, m.disc_area), proto, (I, jnp.asarray(disc_area, float)))
+        return eqx.tree_at(lambda m: (m.inertia, m.disc_area), proto, (I, jnp.asarray(disc_area, jnp.result_type(float))))
 
     def mass_properties(self, tip_mass=0.0, n: int = 64):
         """(centre of mass (3,), inertia about it (3, 3)) of thin blades plus point tip weights.

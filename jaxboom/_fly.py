@@ -248,7 +248,7 @@ def fly(
         devices=int(devices),
         layout="body",
     )
-    wind_a = jnp.zeros(3) if wind is None else jnp.asarray(wind, float)
+    wind_a = jnp.zeros(3) if wind is None else jnp.asarray(wind, jnp.result_type(float))
     # times and the first step as arrays, not Python floats: a new t_max reuses the compilation
     ft = jnp.result_type(float)
     dt0_a = None if dt0 is None else jnp.asarray(dt0, ft)

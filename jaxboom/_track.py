@@ -308,7 +308,7 @@ def fit_track(
     n_grid = int(math.ceil((span + 0.5) / save_dt)) + 2
     prob = _TrackProblem(
         rebuild=rebuild,
-        throw=Throw(*(jnp.asarray(v, float) for v in throw)),
+        throw=Throw(*(jnp.asarray(v, jnp.result_type(float)) for v in throw)),
         theta0=jnp.asarray(theta0),
         scale=jnp.asarray([_scale(k) for k in fields]),
         t_obs=jnp.asarray(t),
