@@ -252,7 +252,7 @@ def fit_track(
             a bad ``offset``, ``sigma``, ``max_iter`` or ``save_dt``.
 
     Example:
-        >>> case = jb.load_case("quad", n_elements=4, inflow_iterations=4)   # coarse quadrature, for speed
+        >>> case = jb.load_case("quad", n_elements=4)   # coarse quadrature, for speed
         >>> t, xyz = jb.synthetic_track(case, fps=30.0, duration=4.0, noise_m=0.05, seed=5, offset=(1.0, -0.5, 0.3))
         >>> res = jb.fit_track(case, t, xyz, throw=case.throw.replace(speed=24.0, layover=13.0))
         >>> res.converged, abs(res.values["speed"] - 22.85) < 3 * res.stderr["speed"]

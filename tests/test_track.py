@@ -21,7 +21,9 @@ OFFSET = (1.0, -0.5, 0.3)
 
 @pytest.fixture(scope="module")
 def setup():
-    case = jb.load_case("quad", n_elements=4, inflow_iterations=4)
+    # coarse quadrature, the default (converged) inflow solve: with 4 iterations the Jacobian of
+    # direction came out correlated 0.9999 with x_offset on jax 0.8.1 (0.92 on jax 0.10.2)
+    case = jb.load_case("quad", n_elements=4)
     values, build = model_builder(case)
     truth_values = {"cl_scale": values["cl_scale"] * 1.04, "cd_scale": values["cd_scale"] * 0.95}
     true_case = case._replace(model=build(truth_values))
