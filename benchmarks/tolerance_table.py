@@ -1,15 +1,18 @@
 """Issue 13's tolerance-table target: aim's Jacobian against central finite differences.
 
-    python -m benchmarks.tolerance_table [--rtols 1e-6 1e-9] [--out benchmarks/results/tolerance_table.json]
+    python -m benchmarks.tolerance_table [--configs linear:1e-6:1e-10 smooth:1e-6:1e-10 ...]
+                                         [--out benchmarks/results/tolerance_table.json]
 
 ``jaxboom.aim`` brings the ``quad`` preset (coarse quadrature: 4 Gauss points per blade, the
-default 5 inflow iterations) back from a guess 3% fast, with speed, spin and layover free, at
-each flight tolerance ``rtol`` (``atol`` = ``rtol``). At the aimed throw, each column of the
-tolerance table (metres of catch-point movement per m/s, rev/s, degree) is compared with
-central differences of independent flights at two steps h and h/2; their spread says how well
-the difference quotient itself is determined. Reported: the largest difference over the table's
-entries relative to its column's length (``rel_col``) and relative to each entry (``rel_entry``).
-Target: 1e-3. Prints a table and writes JSON. Tests never run this.
+default 5 inflow iterations) back from a guess 3% fast, with speed, spin and layover free. A
+config ``INTERP:RTOL:TABLE_RTOL`` sets the polar's interpolation (``linear`` or ``smooth``), the
+solve's flight tolerance (``atol`` = ``rtol``) and ``aim``'s ``table_rtol`` (``none``: the
+solve's Jacobian). At the aimed throw, each column of the tolerance table (metres of
+catch-point movement per m/s, rev/s, degree) is compared with central differences of
+independent flights at the table's tolerance, at two steps h and h/2; their spread says how
+well the difference quotient itself is determined. Reported: the largest difference over the
+table's entries relative to its column's length (``rel_col``) and relative to each entry
+(``rel_entry``). Target: 1e-3. Prints a table and writes JSON. Tests never run this.
 """
 
 from __future__ import annotations
@@ -31,16 +34,19 @@ from jaxboom._aim import catch_point  # noqa: E402
 STEPS = {"speed": 0.05, "spin": 0.05, "layover": 0.1}  # m/s, rev/s, degrees
 
 
-def measure(rtol: float, free=("speed", "spin", "layover")) -> dict:
-    case = jb.load_case("quad", n_elements=4)
+def measure(interp: str, rtol: float, table_rtol, free=("speed", "spin", "layover")) -> dict:
+    case = jb.load_case("quad", n_elements=4, interpolation=interp)
     guess = case.throw.replace(speed=float(case.throw.speed) * 1.03)
     t0 = time.perf_counter()
-    res = jb.aim(case.model, guess, free=free, t_max=case.t_max, rtol=rtol, atol=rtol, max_iter=12)
+    res = jb.aim(
+        case.model, guess, free=free, t_max=case.t_max, rtol=rtol, atol=rtol, max_iter=12, table_rtol=table_rtol
+    )
     wall = time.perf_counter() - t0
     ts = np.linspace(0, case.t_max, int(round(case.t_max / 0.01)) + 1)
+    fd_rtol = rtol if table_rtol is None else table_rtol
 
     def catch(**ch):
-        f = jb.fly(case.model, res.throw.replace(**ch), case.t_max, ts=ts, rtol=rtol, atol=rtol)
+        f = jb.fly(case.model, res.throw.replace(**ch), case.t_max, ts=ts, rtol=fd_rtol, atol=fd_rtol)
         return np.asarray(catch_point(f.t, f.position, f.reached, 1.5, f.state.velocity)[0])
 
     cols = {}
@@ -59,22 +65,39 @@ def measure(rtol: float, free=("speed", "spin", "layover")) -> dict:
             rel_entry=float((np.abs(j - fd) / np.abs(fd)).max()),
             fd_spread=float(np.abs(fds[0] - fds[1]).max() / np.linalg.norm(fd)),
         )
-    return dict(rtol=rtol, error_m=res.error_m, converged=res.converged, aim_s=wall, columns=cols)
+    return dict(
+        interpolation=interp,
+        rtol=rtol,
+        table_rtol=table_rtol,
+        error_m=res.error_m,
+        converged=res.converged,
+        aim_s=wall,
+        columns=cols,
+    )
 
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--rtols", type=float, nargs="+", default=[1e-6, 1e-9])
+    ap.add_argument(
+        "--configs", nargs="+", default=["linear:1e-6:1e-10", "smooth:1e-6:1e-10", "smooth:1e-6:1e-8"]
+    )
     ap.add_argument("--out", default="benchmarks/results/tolerance_table.json")
     a = ap.parse_args()
-    rows = [measure(r) for r in a.rtols]
-    head = ("rtol", "variable", "table (m per unit)", "central diff", "rel_col", "rel_entry", "fd spread")
-    print(" ".join(f"{h:>{w}}" for h, w in zip(head, (7, 9, 22, 22, 8, 9, 9), strict=True)))
+    rows = []
+    for c in a.configs:
+        interp, rtol, trt = c.split(":")
+        rows.append(measure(interp, float(rtol), None if trt == "none" else float(trt)))
+    head = ("polar", "rtol", "table", "aim s", "variable", "table (m per unit)", "central diff", "rel_col")
+    head += ("rel_entry", "fd spread")
+    widths = (6, 7, 7, 6, 9, 22, 22, 8, 9, 9)
+    print(" ".join(f"{h:>{w}}" for h, w in zip(head, widths, strict=True)))
     for r in rows:
+        trt = "solve" if r["table_rtol"] is None else f"{r['table_rtol']:.0e}"
         for k, c in r["columns"].items():
             j, fd = c["jacobian"], c["fd_h2"]
             print(
-                f"{r['rtol']:7.0e} {k:>9} {j[0]:10.5f} {j[1]:10.5f}  {fd[0]:10.5f} {fd[1]:10.5f}"
+                f"{r['interpolation']:>6} {r['rtol']:7.0e} {trt:>7} {r['aim_s']:6.1f} {k:>9}"
+                f" {j[0]:10.5f} {j[1]:10.5f}  {fd[0]:10.5f} {fd[1]:10.5f}"
                 f" {c['rel_col']:8.1e} {c['rel_entry']:9.1e} {c['fd_spread']:9.1e}"
             )
     out = pathlib.Path(a.out)

@@ -232,6 +232,7 @@ def aim(
     atol: float | None = None,
     integrator: Integrator | None = None,
     table: str = "free",
+    table_rtol: float | None = None,
 ) -> AimResult:
     """The release that brings ``model``'s boomerang back to ``catch`` at catch height.
 
@@ -264,6 +265,12 @@ def aim(
         table: the tolerance table's variables: ``"free"`` (the free ones: their Jacobian comes
             with the solve) or ``"all"`` (every variable of :data:`AIM_VARIABLES`, free ones
             first: one more flight with six tangents at the solution, compiled once per shape).
+        table_rtol: ``None`` (default): the table is the solve's last Jacobian, at the flights'
+            tolerance. A number: one more flight at the aimed throw with ``rtol = atol =
+            table_rtol`` gives it. The step-size controller watches the flight, not its tangents,
+            which converge more slowly: against central differences the table is within 1e-3
+            (relative to its column) only for a smooth polar and ``table_rtol`` near 1e-10
+            (measured in ``docs/aim_and_design.md``).
 
     The catch point is where the flight comes down through ``catch_height`` after its farthest
     point (:func:`catch_point`). The solve works on the flight's nearest approach to the catch
@@ -319,6 +326,8 @@ def aim(
     scan = check_count("aim", "scan", scan, lo=0, hi=100_000)
     if table not in ("free", "all"):
         raise ValueError(f"aim: table must be 'free' or 'all', got {table!r}")
+    if table_rtol is not None:
+        check_scalar("aim", "table_rtol", table_rtol, lo=0.0)
     if float(t_max) / float(save_dt) > 1e6:
         raise ValueError(f"aim: save_dt must be >= t_max / 1e6 = {float(t_max) / 1e6:g} s (at most 1e6 saves)")
     c = real_array("aim", "catch", catch)
@@ -362,9 +371,11 @@ def aim(
     conv = found and err < tol
     names = dict(zip(free, x, strict=True))
     aimed = throw.replace(**{k: float(v) for k, v in names.items()}).validate()
-    J, cols = ev.jac_xy, free
-    if table == "all" and len(free) < len(AIM_VARIABLES):
-        J, cols = _table_all(prob, aimed)
+    J = ev.jac_xy
+    cols = free + (tuple(k for k in AIM_VARIABLES if k not in free) if table == "all" else ())
+    if cols != free or table_rtol is not None:  # one more flight with len(cols) tangents
+        tight = opts if table_rtol is None else opts._replace(rtol=float(table_rtol), atol=float(table_rtol))
+        J = _table(dataclasses.replace(prob, integrator=tight), aimed, cols)
     per_unit = {k: (float(J[0, i]), float(J[1, i]), float(np.hypot(J[0, i], J[1, i]))) for i, k in enumerate(cols)}
     at_bound = [k for k in free if min(names[k] - box[k][0], box[k][1] - names[k]) < 1e-3 * (box[k][1] - box[k][0])]
     if conv:
@@ -381,15 +392,14 @@ def aim(
     return AimResult(aimed, r, err, found, conv, int(n_evals), msg, per_unit, J, throw, n_scanned)
 
 
-def _table_all(prob: _Problem, aimed: Throw) -> tuple[np.ndarray, tuple]:
-    """(J (2, 6), names): the crossing's Jacobian in every release variable at ``aimed``, the
-    free ones first, by one flight with six tangents (``_catch_and_jac`` on a problem whose
-    free variables are all six; its box is centred on the throw, so s = 1/2 maps to it)."""
-    cols = prob.free + tuple(k for k in AIM_VARIABLES if k not in prob.free)
+def _table(prob: _Problem, aimed: Throw, cols: tuple) -> np.ndarray:
+    """J (2, len(cols)): the crossing's Jacobian in the release variables ``cols`` at ``aimed``,
+    by one flight with that many tangents (``_catch_and_jac`` on a problem whose free variables
+    are ``cols``; its box is centred on the throw, so s = 1/2 maps to it)."""
     x = jnp.asarray([float(getattr(aimed, k)) for k in cols])
     full = dataclasses.replace(prob, lo=x - 1.0, hi=x + 1.0, free=cols)
     out = _catch_and_jac(full, jnp.full(len(cols), 0.5))
-    return np.asarray(out[4]), cols
+    return np.asarray(out[4])
 
 
 def closest_approach(t, position, reached, point, catch_height: float = 1.5):

@@ -7,7 +7,8 @@ sources in ``jaxboom/data/README.md``)::
     [boomerang]   mass, n_blades, blade_length, chord, folding_angle, sweep, coning, pitch,
                   ac_offset, disc_area, inertia (3x3, kg m^2, optional), tip_radius (ignored)
                   optional: twist, chord_tip, tip_mass, hand (+1 / -1), root_offset, chordwise_offset
-    [polar]       cl, cd, cm (CSV paths relative to the case file), cl_scale, cd_scale, cm_scale
+    [polar]       cl, cd, cm (CSV paths relative to the case file), cl_scale, cd_scale, cm_scale,
+                  interpolation ("linear" | "smooth", see :class:`jaxboom.Polar`)
     [aero]        induced_velocity ("momentum" | "source" | "none"), kx, tip_loss ("none" | "all" |
                   "in_plane"), optional: pitching_moment, n_elements, quadrature
     [air]         rho, g, wind (3, m/s)
@@ -70,7 +71,7 @@ _SECTIONS = {
         "root_offset",
         "chordwise_offset",
     },
-    "polar": {"cl", "cd", "cm", "cl_scale", "cd_scale", "cm_scale"},
+    "polar": {"cl", "cd", "cm", "cl_scale", "cd_scale", "cm_scale", "interpolation"},
     "aero": {"induced_velocity", "kx", "tip_loss", "pitching_moment", "n_elements", "quadrature"},
     "air": {"rho", "g", "wind"},
     "throw": {"speed", "spin", "layover", "elevation", "direction", "disc_angle", "height", "t_max", "blade_angle"},
@@ -133,7 +134,15 @@ _RULES = {
         "root_offset": _ANY,
         "chordwise_offset": _ANY,
     },
-    "polar": {"cl": ("str",), "cd": ("str",), "cm": ("str",), "cl_scale": _ANY, "cd_scale": _ANY, "cm_scale": _ANY},
+    "polar": {
+        "cl": ("str",),
+        "cd": ("str",),
+        "cm": ("str",),
+        "cl_scale": _ANY,
+        "cd_scale": _ANY,
+        "cm_scale": _ANY,
+        "interpolation": ("choice", ("linear", "smooth")),
+    },
     "aero": {
         "induced_velocity": ("choice", ("momentum", "source", "none")),
         "kx": _ANY,
@@ -220,8 +229,9 @@ def _resolve(path_or_name) -> Path:
 def load_case(path_or_name, **aero_changes) -> Case:
     """Read a case file (a path, or the name of a packaged case: ``"smartboomerang_4w"``, ``"azuma_2w"``).
 
-    ``aero_changes`` override the model's options (``inflow="momentum"``, ``n_elements=12``, ...).
-    Unknown sections or keys raise ``ValueError`` naming them.
+    ``aero_changes`` override the model's options (``inflow="momentum"``, ``n_elements=12``, ...)
+    and, with ``interpolation="smooth"`` or ``"linear"``, the polar's interpolation. Unknown
+    sections or keys raise ``ValueError`` naming them.
 
     Packaged cases (``jaxboom/data/cases``): ``smartboomerang_4w``, ``azuma_2w`` and the body
     presets ``vee`` and ``quad`` (also :func:`jaxboom.preset`). The format is in the module
@@ -230,7 +240,8 @@ def load_case(path_or_name, **aero_changes) -> Case:
     Args:
         path_or_name: a ``.toml`` path, or the name of a packaged case.
         **aero_changes: keyword options of :class:`jaxboom.models.BladeElement` that override
-            the file's (``inflow``, ``tip_loss``, ``kx``, ``n_elements``, ``quadrature``, ...).
+            the file's (``inflow``, ``tip_loss``, ``kx``, ``n_elements``, ``quadrature``, ...),
+            and ``interpolation`` (the polar's: ``"linear"`` or ``"smooth"``).
 
     Returns:
         Case: the model, the throw, ``t_max`` and the wind.
@@ -362,11 +373,22 @@ def _make_boomerang(bm: dict, polar: Polar | None, v: dict) -> Boomerang:
     )
 
 
-def _unscaled_polar(path: Path, pol: dict) -> Polar | None:
-    if not pol:
-        return None
+def _unscaled_polar(path: Path, pol: dict, interpolation: str | None = None) -> Polar:
+    """The case's polar before its scales (NACA 0012 when it names no tables); ``interpolation``
+    overrides the file's."""
+    from ._polar import INTERPOLATIONS, naca0012
+
+    interp = interpolation if interpolation is not None else pol.get("interpolation", "linear")
+    if interp not in INTERPOLATIONS:
+        raise ValueError(f"interpolation must be one of {INTERPOLATIONS}, got {interp!r}")
+    tables = [k for k in ("cl", "cd", "cm") if k in pol]
+    if not tables:
+        return naca0012(interpolation=interp)
+    if len(tables) < 3:
+        missing = sorted({"cl", "cd", "cm"} - set(tables))
+        raise ValueError(f"[polar] names {tables} but not {missing}: give all three tables or none")
     base = path.parent
-    return Polar.from_csv(base / pol["cl"], base / pol["cd"], base / pol["cm"])
+    return Polar.from_csv(base / pol["cl"], base / pol["cd"], base / pol["cm"], interpolation=interp)
 
 
 def _read(path: Path) -> dict:
@@ -415,7 +437,7 @@ def model_builder(case: Case):
     section = tuple(sorted((k, tuple(map(tuple, v)) if k == "inertia" else v) for k, v in bm.items()))
     build = Rebuild(
         model=case.model,
-        polar=_unscaled_polar(case.path, pol),
+        polar=_unscaled_polar(case.path, pol, case.model.boomerang.polar.interpolation),
         base={k: jnp.asarray(v, float) for k, v in values.items()},
         section=section,
         name=case.name,
@@ -427,7 +449,9 @@ def _build(path, doc, bm, pol, aero, air, th, aero_changes) -> Case:
     from ._body import check_throw_geometry
     from .models.bem import BladeElement
 
-    boom = _make_boomerang(bm, _unscaled_polar(path, pol), _geometry_values(bm, pol))
+    aero_changes = dict(aero_changes)
+    interp = aero_changes.pop("interpolation", None)
+    boom = _make_boomerang(bm, _unscaled_polar(path, pol, interp), _geometry_values(bm, pol))
     opts = dict(
         inflow=str(aero.get("induced_velocity", "momentum")),
         kx=float(aero.get("kx", 1.5)),

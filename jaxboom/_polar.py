@@ -1,9 +1,23 @@
 """Full-circle section polars: tabulated cl, cd, cm over alpha in [-180, 180] degrees.
 
 A :class:`Polar` holds three tables, each on its own angle grid (radians, strictly
-increasing, covering [-pi, pi]), and evaluates them by linear interpolation (``jnp.interp``:
-differentiable in alpha and in the table values, so a fit or a design can move them). Reverse
-flow (|alpha| > 90 deg, the retreating blade of a boomerang) is part of the table.
+increasing, covering [-pi, pi]), and evaluates them by interpolation, differentiable in alpha
+and in the table values (so a fit or a design can move them). Reverse flow (|alpha| > 90 deg,
+the retreating blade of a boomerang) is part of the table. Two interpolations:
+
+- ``"linear"`` (default; ``jnp.interp``, as SmartBoomerangRepo): continuous, with a kink at
+  every table point. The flight is then a C1 function of its release and its tangent
+  (variational) equations have a right-hand side that jumps whenever an element's angle of
+  attack passes a table point, thousands of times a flight. Their numerical solution converges
+  slowly: measured on the ``quad`` preset (4 Gauss points, the catch point's derivative in
+  spin), forward-mode derivatives and central differences differ by 0.4% at rtol 1e-10
+  (``docs/aim_and_design.md``).
+- ``"smooth"``: C2 and periodic, through the same table points: on each interval the quintic
+  Hermite polynomial that matches, at both ends, the value and the first and second
+  derivatives of the parabola through the point and its two neighbours (the neighbours wrap
+  around +-180 deg). It needs a table whose ends are at -180 and +180 deg with equal values,
+  which the full-circle tables here have. Use it where derivatives of whole flights must be
+  accurate (tolerance tables, fits).
 
 The NACA 0012 tables shipped in ``jaxboom/data/polars`` are at Re = 50,000, transcribed from
 the public repository davidedisantis/SmartBoomerangRepo (``Cl.csv``, ``Cd.csv``, ``Cm.csv``);
@@ -23,9 +37,10 @@ from jaxtyping import Array, Float
 
 from ._checks import check_field
 
-__all__ = ["Polar", "naca0012"]
+__all__ = ["Polar", "naca0012", "INTERPOLATIONS"]
 
 DATA = Path(__file__).parent / "data"
+INTERPOLATIONS = ("linear", "smooth")
 
 
 def _read_table(path: Path) -> tuple[np.ndarray, np.ndarray]:
@@ -48,6 +63,56 @@ def _read_table(path: Path) -> tuple[np.ndarray, np.ndarray]:
     return a[:, 0], a[:, 1]
 
 
+def _check_periodic(name: str, alpha: np.ndarray, value: np.ndarray) -> None:
+    if abs(alpha[0] + math.pi) > 1e-9 or abs(alpha[-1] - math.pi) > 1e-9:
+        raise ValueError(
+            f"Polar.{name}: interpolation='smooth' needs a table from exactly -180 to +180 deg, got "
+            f"[{math.degrees(alpha[0]):.6f}, {math.degrees(alpha[-1]):.6f}]"
+        )
+    if abs(value[0] - value[-1]) > 1e-12 * (1 + abs(value[0])):
+        raise ValueError(
+            f"Polar.{name}: interpolation='smooth' needs equal values at -180 and +180 deg (the same angle), "
+            f"got {value[0]!r} and {value[-1]!r}"
+        )
+    if alpha.size < 3:
+        raise ValueError(f"Polar.{name}: interpolation='smooth' needs at least 3 table points")
+
+
+def _smooth_interp(a, x, y):
+    """C2 periodic quintic Hermite interpolation of the table (x, y) at a (see the module docstring).
+
+    Node derivatives: those of the parabola through the node and its neighbours, with
+    hl, hr the intervals and dl, dr the slopes to the left and right,
+    y' = (hr dl + hl dr) / (hl + hr) and y'' = 2 (dr - dl) / (hl + hr). Node 0 (-pi) and the
+    last node (+pi) are one point: their neighbours wrap around.
+    """
+    h = jnp.diff(x)
+    d = jnp.diff(y) / h
+    hl, dl = jnp.concatenate([h[-1:], h]), jnp.concatenate([d[-1:], d])
+    hr, dr = jnp.concatenate([h, h[:1]]), jnp.concatenate([d, d[:1]])
+    m1 = (hr * dl + hl * dr) / (hl + hr)
+    m2 = 2.0 * (dr - dl) / (hl + hr)
+    i = jnp.clip(jnp.searchsorted(x, a, side="right") - 1, 0, x.shape[0] - 2)
+    hi = h[i]
+    t = (a - x[i]) / hi
+    t2 = t * t
+    t3 = t2 * t
+    t4 = t3 * t
+    t5 = t4 * t
+    b0 = 1 - 10 * t3 + 15 * t4 - 6 * t5  # value at the left end
+    b1 = t - 6 * t3 + 8 * t4 - 3 * t5  # first derivative, left
+    b2 = 0.5 * (t2 - 3 * t3 + 3 * t4 - t5)  # second derivative, left
+    c0 = 10 * t3 - 15 * t4 + 6 * t5  # value, right
+    c1 = -4 * t3 + 7 * t4 - 3 * t5  # first derivative, right
+    c2 = 0.5 * (t3 - 2 * t4 + t5)  # second derivative, right
+    return (
+        b0 * y[i]
+        + c0 * y[i + 1]
+        + hi * (b1 * m1[i] + c1 * m1[i + 1])
+        + hi * hi * (b2 * m2[i] + c2 * m2[i + 1])
+    )
+
+
 def _check_grid(name: str, alpha: np.ndarray, value: np.ndarray) -> None:
     if alpha.ndim != 1 or alpha.shape != value.shape or alpha.size < 2:
         raise ValueError(f"Polar.{name}: need matching 1-D angle and value arrays of length >= 2")
@@ -66,8 +131,8 @@ class Polar(eqx.Module):
     """Section coefficients cl(alpha), cd(alpha), cm(alpha) (cm about the aerodynamic centre, nose up +).
 
     Angles in radians. Build with :meth:`from_csv` or :func:`naca0012`; scale with
-    :meth:`scaled`. Calling the polar interpolates linearly (``jnp.interp``), so it is
-    differentiable in alpha and in the table values.
+    :meth:`scaled`. Calling the polar interpolates (``interpolation``: ``"linear"`` or the C2
+    ``"smooth"``, see :mod:`jaxboom._polar`), differentiably in alpha and in the table values.
 
     Attributes:
         alpha_cl: angle grid of ``cl``, rad, strictly increasing, covering [-pi, pi].
@@ -76,10 +141,13 @@ class Polar(eqx.Module):
         cd: drag coefficient at ``alpha_cd``.
         alpha_cm: angle grid of ``cm``, rad.
         cm: pitching-moment coefficient at ``alpha_cm`` (about the aerodynamic centre, nose up +).
+        interpolation: ``"linear"`` (default) or ``"smooth"`` (static).
 
     Raises:
         ValueError: a table that is not finite, not strictly increasing in angle, of mismatched
-            lengths, or short of the full circle (the message names the table).
+            lengths, or short of the full circle (the message names the table); an unknown
+            ``interpolation``; for ``"smooth"``, a table whose ends are not -180 and +180 deg
+            with equal values.
 
     Example:
         >>> polar = jb.naca0012()
@@ -96,8 +164,11 @@ class Polar(eqx.Module):
     cd: Float[Array, " k2"]
     alpha_cm: Float[Array, " k3"]
     cm: Float[Array, " k3"]
+    interpolation: str = eqx.field(static=True, default="linear")
 
     def __check_init__(self):
+        if self.interpolation not in INTERPOLATIONS:
+            raise ValueError(f"Polar.interpolation must be one of {INTERPOLATIONS}, got {self.interpolation!r}")
         for name in ("cl", "cd", "cm"):
             a, v = getattr(self, "alpha_" + name), getattr(self, name)
             try:
@@ -105,9 +176,11 @@ class Polar(eqx.Module):
             except Exception:  # traced leaves: nothing to check
                 return
             _check_grid(name, a, v)
+            if self.interpolation == "smooth":
+                _check_periodic(name, a, v)
 
     @classmethod
-    def from_csv(cls, cl, cd, cm, *, cl_scale=1.0, cd_scale=1.0, cm_scale=1.0) -> Polar:
+    def from_csv(cls, cl, cd, cm, *, cl_scale=1.0, cd_scale=1.0, cm_scale=1.0, interpolation="linear") -> Polar:
         """Tables from CSV files with columns ``alpha_deg`` and the coefficient (any angle grid).
 
         Angles outside [-180, 180] are not allowed; a table that stops short of either end is
@@ -120,6 +193,7 @@ class Polar(eqx.Module):
             cl_scale: factor on the lift coefficients.
             cd_scale: factor on the drag coefficients.
             cm_scale: factor on the moment coefficients.
+            interpolation: ``"linear"`` or ``"smooth"``.
 
         Returns:
             Polar: the tables, angles converted to radians.
@@ -139,7 +213,7 @@ class Polar(eqx.Module):
                 raise ValueError(f"{path}: {exc}") from None
             tabs["alpha_" + name] = jnp.asarray(np.radians(a))
             tabs[name] = jnp.asarray(scale * v)
-        return cls(**tabs)
+        return cls(**tabs, interpolation=interpolation)
 
     def scaled(self, cl=1.0, cd=1.0, cm=1.0) -> Polar:
         """The same polar with each coefficient table multiplied by a factor.
@@ -156,7 +230,19 @@ class Polar(eqx.Module):
             >>> round(float(jb.naca0012().scaled(cl=1.1)(jnp.radians(5.0))[0]), 4)
             0.9534
         """
-        return Polar(self.alpha_cl, cl * self.cl, self.alpha_cd, cd * self.cd, self.alpha_cm, cm * self.cm)
+        return Polar(
+            self.alpha_cl, cl * self.cl, self.alpha_cd, cd * self.cd, self.alpha_cm, cm * self.cm, self.interpolation
+        )
+
+    def with_interpolation(self, interpolation: str) -> Polar:
+        """The same tables with another interpolation (``"linear"`` or ``"smooth"``).
+
+        Example:
+            >>> smooth = jb.naca0012().with_interpolation("smooth")
+            >>> round(float(smooth(jnp.radians(5.0))[0]), 4)   # through the same table points
+            0.8667
+        """
+        return Polar(self.alpha_cl, self.cl, self.alpha_cd, self.cd, self.alpha_cm, self.cm, interpolation)
 
     def __call__(self, alpha) -> tuple[Array, Array, Array]:
         """(cl, cd, cm) at ``alpha`` (radians, any shape, in [-pi, pi]).
@@ -167,14 +253,15 @@ class Polar(eqx.Module):
         Returns:
             tuple: three arrays of the shape of ``alpha``.
         """
+        interp = jnp.interp if self.interpolation == "linear" else _smooth_interp
         return (
-            jnp.interp(alpha, self.alpha_cl, self.cl),
-            jnp.interp(alpha, self.alpha_cd, self.cd),
-            jnp.interp(alpha, self.alpha_cm, self.cm),
+            interp(alpha, self.alpha_cl, self.cl),
+            interp(alpha, self.alpha_cd, self.cd),
+            interp(alpha, self.alpha_cm, self.cm),
         )
 
 
-def naca0012(cl_scale=1.0, cd_scale=1.0, cm_scale=1.0) -> Polar:
+def naca0012(cl_scale=1.0, cd_scale=1.0, cm_scale=1.0, interpolation="linear") -> Polar:
     """NACA 0012 at Re = 50,000 over the full circle (SmartBoomerangRepo's tables), scaled.
 
     The tables ship in ``jaxboom/data/polars`` (sources in ``jaxboom/data/README.md``); it is
@@ -184,6 +271,7 @@ def naca0012(cl_scale=1.0, cd_scale=1.0, cm_scale=1.0) -> Polar:
         cl_scale: factor on the lift coefficients.
         cd_scale: factor on the drag coefficients.
         cm_scale: factor on the moment coefficients.
+        interpolation: ``"linear"`` (default) or ``"smooth"`` (C2, for accurate derivatives).
 
     Returns:
         Polar: the full-circle tables.
@@ -203,4 +291,5 @@ def naca0012(cl_scale=1.0, cd_scale=1.0, cm_scale=1.0) -> Polar:
         cl_scale=cl_scale,
         cd_scale=cd_scale,
         cm_scale=cm_scale,
+        interpolation=interpolation,
     )

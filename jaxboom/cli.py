@@ -316,7 +316,8 @@ def _aim(args: argparse.Namespace) -> int:
     from ._fly import fly, summarize
     from .plotting import plot_body_flights
 
-    case = load_case(args.case or args.preset or DEFAULT_THROW_CASE)
+    extra = {} if args.interpolation is None else dict(interpolation=args.interpolation)
+    case = load_case(args.case or args.preset or DEFAULT_THROW_CASE, **extra)
     guess = _case_throw(case, args)
     free = tuple(f.strip() for f in args.free.split(",") if f.strip())
     try:
@@ -335,6 +336,7 @@ def _aim(args: argparse.Namespace) -> int:
             max_iter=args.max_iter,
             wind=case.wind,
             table=args.table,
+            table_rtol=args.table_rtol,
         )
     except ValueError as e:
         raise SystemExit(f"jaxboom aim: {e}") from None
@@ -643,6 +645,18 @@ def main(argv: list[str] | None = None) -> int:
         choices=["all", "free"],
         default="all",
         help="tolerance table for every release variable (default; one more flight) or the free ones",
+    )
+    a.add_argument(
+        "--table-rtol",
+        type=float,
+        default=None,
+        help="fly the tolerance table's flight at this tolerance (e.g. 1e-10; default: the solve's)",
+    )
+    a.add_argument(
+        "--interpolation",
+        choices=["linear", "smooth"],
+        default=None,
+        help="the polar's interpolation (default: the case's); smooth gives accurate tolerance tables",
     )
     a.add_argument("--out", default="out/aim")
     a.set_defaults(func=_aim)

@@ -211,3 +211,25 @@ def test_multistart_moves_on_when_a_start_stalls(monkeypatch):
     solved.clear()
     best, n = A._multistart(prob, [ev(0.1, 0.5), (np.array([0.2]),)], 9, 0.05)
     assert solved == [(0.1, 8)] and float(best.s[0]) == 0.1 and n == 9
+
+
+@pytest.mark.slow
+def test_tolerance_table_on_a_smooth_polar_matches_central_differences_to_1e_3():
+    """The issue's criterion: with the C2 polar and the table's flight at rtol 1e-10, every column
+    of the table is within 1e-3 (relative to the column's length) of central differences of
+    flights at the same tolerance. With the linear polar the same comparison is off by 0.4%
+    (``docs/aim_and_design.md``): the tangents of a flight through a kinked table converge slowly."""
+    case = jb.load_case("quad", n_elements=4, interpolation="smooth")
+    guess = case.throw.replace(speed=float(case.throw.speed) * 1.03)
+    res = jb.aim(case.model, guess, free=("speed", "layover"), t_max=case.t_max, max_iter=12, table_rtol=1e-10)
+    assert res.converged, res.message
+    ts = np.linspace(0, case.t_max, int(case.t_max * 100) + 1)
+
+    def catch(**ch):
+        f = jb.fly(case.model, res.throw.replace(**ch), case.t_max, ts=ts, rtol=1e-10, atol=1e-10)
+        return np.asarray(catch_point(f.t, f.position, f.reached, 1.5, f.state.velocity)[0])
+
+    for i, (k, h) in enumerate([("speed", 0.025), ("layover", 0.05)]):
+        x = float(getattr(res.throw, k))
+        fd = (catch(**{k: x + h}) - catch(**{k: x - h})) / (2 * h)
+        assert np.abs(res.jacobian[:, i] - fd).max() < 1e-3 * np.linalg.norm(fd), (k, res.jacobian[:, i], fd)

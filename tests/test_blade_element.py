@@ -3,6 +3,7 @@
 import math
 
 import diffrax
+import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -77,6 +78,50 @@ def test_polar_is_the_table_interpolated():
     mid = 0.5 * (data[3:5, 0].sum())
     want = 0.5 * (data[3, 1] + data[4, 1])
     assert float(p(jnp.radians(mid))[0]) == pytest.approx(want, rel=1e-9)
+
+
+@eqx.filter_jit
+def _polar_derivatives(polar, a):
+    """(values, first, second derivatives) of (cl, cd, cm) at the angles a (any shape): (..., 3)."""
+    f = lambda s: jnp.stack(polar(s))
+    g = lambda s: (f(s), jax.jacfwd(f)(s), jax.jacfwd(jax.jacfwd(f))(s))
+    return jax.vmap(g)(a.reshape(-1)) if a.ndim == 1 else jax.vmap(jax.vmap(g))(a)
+
+
+def test_smooth_polar_is_c2_periodic_and_through_the_table():
+    lin, smo = jb.naca0012(), jb.naca0012(interpolation="smooth")
+    assert jb.naca0012().scaled(cl=1.1).interpolation == "linear"
+    assert smo.scaled(cl=1.1).interpolation == "smooth" and lin.with_interpolation("smooth").interpolation == "smooth"
+    e = 1e-8
+    names = ("cl", "cd", "cm")
+    nodes = [np.asarray(getattr(smo, "alpha_" + n)) for n in names]
+    ends = np.array([-np.pi + 1e-12, np.pi - 1e-12])
+    a = np.concatenate([*nodes, ends])
+    at = jnp.asarray(np.stack([a, a - e, a + e]))  # one shape: one compilation per polar
+    (v, d1, d2), (_, g1, _) = _polar_derivatives(smo, at), _polar_derivatives(lin, at)
+    start = np.cumsum([0] + [len(x) for x in nodes])
+    for k, name in enumerate(names):
+        sl = slice(start[k], start[k + 1])
+        inner = slice(start[k] + 1, start[k + 1] - 1)
+        np.testing.assert_allclose(v[0, sl, k], np.asarray(getattr(smo, name)), atol=1e-14)  # through every point
+        scale = float(jnp.max(jnp.abs(d2[0, inner, k]))) + 1.0
+        # first and second derivatives continuous at every table point (jumps of order e times
+        # the third derivative) ...
+        assert float(jnp.max(jnp.abs(d1[1, inner, k] - d1[2, inner, k]))) < 1e-5 * scale
+        assert float(jnp.max(jnp.abs(d2[1, inner, k] - d2[2, inner, k]))) < 1e-2 * scale
+        # ... and across +-180 deg, one angle
+        assert float(d1[0, -2, k]) == pytest.approx(float(d1[0, -1, k]), rel=1e-6, abs=1e-9)
+        assert float(d2[0, -2, k]) == pytest.approx(float(d2[0, -1, k]), rel=1e-5, abs=1e-6)
+        # linear interpolation's slope jumps at the table points: what the smooth one removes
+        assert float(jnp.max(jnp.abs(g1[1, inner, k] - g1[2, inner, k]))) > 0.1
+    # a smooth function tabulated finely is reproduced between the points to O(h^3) or better
+    a = np.linspace(-np.pi, np.pi, 73)
+    tab = jb.Polar(a, np.sin(2 * a), a, 1.1 - np.cos(a), a, 0.1 * np.sin(a) ** 2, interpolation="smooth")
+    q = jnp.linspace(-np.pi, np.pi, 1001)
+    cl, cd, cm = tab(q)
+    h = a[1] - a[0]
+    assert float(jnp.max(jnp.abs(cl - jnp.sin(2 * q)))) < 8 * h**3
+    assert float(jnp.max(jnp.abs(cd - (1.1 - jnp.cos(q))))) < h**3
 
 
 # -- aerodynamics -----------------------------------------------------------------------------
@@ -303,6 +348,32 @@ def test_case_file_errors_name_the_problem(tmp_path):
         jb.load_case(bad)
     with pytest.raises(FileNotFoundError, match="packaged cases"):
         jb.load_case(tmp_path / "nope.toml")
+
+
+def test_case_file_and_load_case_choose_the_polar_interpolation(tmp_path):
+    from jaxboom._cases import model_builder
+
+    src = (jb._polar.DATA / "cases" / "quad.toml").read_text()
+    polars = (jb._polar.DATA / "polars").as_posix()
+    src = src.replace('"../polars/', f'"{polars}/')
+    smooth = tmp_path / "smooth.toml"
+    smooth.write_text(src.replace("cm_scale = 1.0", 'cm_scale = 1.0\ninterpolation = "smooth"'))
+    case = jb.load_case(smooth)
+    assert case.model.boomerang.polar.interpolation == "smooth"
+    assert jb.load_case(smooth, interpolation="linear").model.boomerang.polar.interpolation == "linear"
+    assert jb.load_case("quad").model.boomerang.polar.interpolation == "linear"
+    q = jb.load_case("quad", interpolation="smooth")
+    assert q.model.boomerang.polar.interpolation == "smooth"
+    assert model_builder(q)[1]({}).boomerang.polar.interpolation == "smooth"  # a rebuilt model keeps it
+    np.testing.assert_array_equal(q.model.boomerang.polar.cl, case.model.boomerang.polar.cl)
+    bad = tmp_path / "bad.toml"
+    bad.write_text(src.replace("cm_scale = 1.0", 'cm_scale = 1.0\ninterpolation = "cubic"'))
+    with pytest.raises(ValueError, match="interpolation"):
+        jb.load_case(bad)
+    only_cl = tmp_path / "only_cl.toml"
+    only_cl.write_text(src.replace('cd = "', '# cd = "').replace('cm = "', '# cm = "'))
+    with pytest.raises(ValueError, match="all three tables"):
+        jb.load_case(only_cl)
 
 
 @pytest.mark.parametrize("name", ["vee", "quad"])

@@ -787,6 +787,23 @@ def _(v):
     jb.Polar(**t)
 
 
+@bad("Polar", "unknown interpolation", listed(["cubic", "Linear", "", "spline"]), lambda v: ("Polar.interpolation",))
+def _(v):
+    jb.Polar(**_polar_tables(), interpolation=v)
+
+
+@bad(
+    "Polar",
+    "smooth interpolation of a table that is not periodic",
+    listed(["cl", "cd", "cm"]),
+    lambda v: (f"Polar.{v}", "-180"),
+)
+def _(v):
+    t = _polar_tables()
+    t[v] = t[v] + np.linspace(0.0, 0.1, 9)  # unequal values at -180 and +180 deg
+    jb.Polar(**t, interpolation="smooth")
+
+
 @bad(
     "Polar",
     "NaN or wrong type of a scale",
