@@ -10,7 +10,10 @@ start already has at the thrower).
 The design is then measured on 4096 fresh throws that the optimiser never saw (another seed).
 Prints before and after, and draws both nominal flights and the two catch-point clouds.
 
-    python examples/design_robust.py [--train 256] [--test 4096] [--steps 5] [--out docs/design_robust.png]
+    python examples/design_robust.py [--train 256] [--test 4096] [--steps 5] [--errors 1.0]
+                                     [--learning-rate 0.01] [--out docs/design_robust.png]
+
+``--errors`` scales every standard deviation above (0.5: half the errors).
 
 Coarse quadrature (4 Gauss points per blade, 4 inflow iterations) and flights at rtol 1e-4,
 so that it runs in tens of minutes on two cores.
@@ -49,8 +52,11 @@ def main():
     ap.add_argument("--train", type=int, default=256)
     ap.add_argument("--test", type=int, default=4096)
     ap.add_argument("--steps", type=int, default=5)
+    ap.add_argument("--errors", type=float, default=1.0, help="factor on every release error")
+    ap.add_argument("--learning-rate", type=float, default=0.01)
     ap.add_argument("--out", default="docs/design_robust.png")
     args = ap.parse_args()
+    errors = {k: v * args.errors for k, v in jb.THROW_ERRORS.items()}
     case = jb.load_case("quad", n_elements=4, inflow_iterations=4)
     integ = jb.Integrator(rtol=1e-4, atol=1e-4)
     t0 = time.perf_counter()
@@ -60,7 +66,8 @@ def main():
         free=FREE,
         n_throws=args.train,
         steps=args.steps,
-        learning_rate=0.01,
+        learning_rate=args.learning_rate,
+        throw_errors=errors,
         integrator=integ,
         progress=True,
     )
@@ -73,7 +80,7 @@ def main():
     train = {"start": stats(res.metrics_start), "designed": stats(res.metrics)}
     t1 = time.perf_counter()
     clouds = {
-        label: jb.catch_cloud(c, n=args.test, seed=12345, t_max=t_max, integrator=integ)
+        label: jb.catch_cloud(c, n=args.test, seed=12345, t_max=t_max, integrator=integ, throw_errors=errors)
         for label, c in (("start", case), ("designed", res.case))
     }
     wall_test = time.perf_counter() - t1
@@ -97,6 +104,8 @@ def main():
         history=res.history,
         n_train=args.train,
         n_test=args.test,
+        errors=errors,
+        learning_rate=args.learning_rate,
     )
     if args.out:
         from jaxboom.plotting import have_matplotlib, new_figure

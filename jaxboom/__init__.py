@@ -45,7 +45,7 @@ from ._batch import simulate_batch
 from ._body import BodyState, Throw
 from ._boomerang import Boomerang
 from ._cases import Case, load_case
-from ._design import DesignMetrics, DesignResult, catch_cloud, design
+from ._design import THROW_ERRORS, DesignMetrics, DesignResult, catch_cloud, design
 from ._fit import FitResult, fit, fit_batch, load_observations, synthetic_observations
 from ._fly import Flight, fly, summarize
 from ._fused import simulate_fast
@@ -78,6 +78,7 @@ __all__ = [
     "DesignResult",
     "DesignMetrics",
     "catch_cloud",
+    "THROW_ERRORS",
     "Case",
     "load_case",
     "Params",

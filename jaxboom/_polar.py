@@ -238,9 +238,13 @@ class Polar(eqx.Module):
         """The same tables with another interpolation (``"linear"`` or ``"smooth"``).
 
         Example:
-            >>> smooth = jb.naca0012().with_interpolation("smooth")
-            >>> round(float(smooth(jnp.radians(5.0))[0]), 4)   # through the same table points
-            0.8667
+            >>> linear = jb.naca0012()
+            >>> smooth = linear.with_interpolation("smooth")
+            >>> a = linear.alpha_cl[12]   # a table point: both go through it
+            >>> bool(jnp.allclose(smooth(a)[0], linear(a)[0]))
+            True
+            >>> round(float(smooth(jnp.radians(5.0))[0]), 4), round(float(linear(jnp.radians(5.0))[0]), 4)
+            (0.884, 0.8667)
         """
         return Polar(self.alpha_cl, self.cl, self.alpha_cd, self.cd, self.alpha_cm, self.cm, interpolation)
 
