@@ -1,8 +1,9 @@
 """Design for Accuracy: a boomerang whose catch point moves least when the throw is off (issue 13).
 
-A thrower's release varies from throw to throw (here: 1 m/s of speed, 0.5 rev/s of spin, 2
-degrees of layover, direction and disc angle, 1 degree of elevation; one standard deviation
-each). ``jaxboom.design(objective="accuracy")`` minimises the mean squared distance of the catch
+A thrower's release varies from throw to throw (``jb.THROW_ERRORS``: 1 m/s of speed, 0.5 rev/s
+of spin, 2 degrees of layover, direction and disc angle, 1 degree of elevation; one standard
+deviation each; this example takes half of each by default, ``--errors 0.5``, with which 99% of
+the `quad`'s perturbed throws come back). ``jaxboom.design(objective="accuracy")`` minimises the mean squared distance of the catch
 point from the thrower (saturating at 5 m, as the event's rings do) over a cloud of 256 such
 throws, flown as one vmapped, differentiated batch at every step, by moving the blade pitch
 and coning and the nominal layover (the speed mostly shifts the mean catch point, which the
@@ -10,10 +11,10 @@ start already has at the thrower).
 The design is then measured on 4096 fresh throws that the optimiser never saw (another seed).
 Prints before and after, and draws both nominal flights and the two catch-point clouds.
 
-    python examples/design_robust.py [--train 256] [--test 4096] [--steps 5] [--errors 1.0]
-                                     [--learning-rate 0.01] [--out docs/design_robust.png]
+    python examples/design_robust.py [--train 256] [--test 4096] [--steps 8] [--errors 0.5]
+                                     [--learning-rate 0.004] [--out docs/design_robust.png]
 
-``--errors`` scales every standard deviation above (0.5: half the errors).
+``--errors`` scales every standard deviation of ``jb.THROW_ERRORS``.
 
 Coarse quadrature (4 Gauss points per blade, 4 inflow iterations) and flights at rtol 1e-4,
 so that it runs in tens of minutes on two cores.
@@ -51,9 +52,9 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--train", type=int, default=256)
     ap.add_argument("--test", type=int, default=4096)
-    ap.add_argument("--steps", type=int, default=5)
-    ap.add_argument("--errors", type=float, default=1.0, help="factor on every release error")
-    ap.add_argument("--learning-rate", type=float, default=0.01)
+    ap.add_argument("--steps", type=int, default=8)
+    ap.add_argument("--errors", type=float, default=0.5, help="factor on every release error")
+    ap.add_argument("--learning-rate", type=float, default=0.004)
     ap.add_argument("--out", default="docs/design_robust.png")
     args = ap.parse_args()
     errors = {k: v * args.errors for k, v in jb.THROW_ERRORS.items()}

@@ -6,18 +6,17 @@ and in the table values (so a fit or a design can move them). Reverse flow (|alp
 the retreating blade of a boomerang) is part of the table. Two interpolations:
 
 - ``"linear"`` (default; ``jnp.interp``, as SmartBoomerangRepo): continuous, with a kink at
-  every table point. The flight is then a C1 function of its release and its tangent
-  (variational) equations have a right-hand side that jumps whenever an element's angle of
-  attack passes a table point, thousands of times a flight. Their numerical solution converges
-  slowly: measured on the ``quad`` preset (4 Gauss points, the catch point's derivative in
-  spin), forward-mode derivatives and central differences differ by 0.4% at rtol 1e-10
-  (``docs/aim_and_design.md``).
+  every table point, so the loads are only piecewise smooth in the state.
 - ``"smooth"``: C2 and periodic, through the same table points: on each interval the quintic
   Hermite polynomial that matches, at both ends, the value and the first and second
   derivatives of the parabola through the point and its two neighbours (the neighbours wrap
   around +-180 deg). It needs a table whose ends are at -180 and +180 deg with equal values,
-  which the full-circle tables here have. Use it where derivatives of whole flights must be
-  accurate (tolerance tables, fits).
+  which the full-circle tables here have. With it the loads, and so any objective of a flight,
+  are twice continuously differentiable, as Newton-type solvers assume.
+
+What the smooth table does not do (measured, ``docs/blade_element.md``): make forward-mode
+derivatives of whole flights converge faster with the tolerance. What slows them is the
+tables' sharp features (stall, reverse flow), which any interpolant through the points keeps.
 
 The NACA 0012 tables shipped in ``jaxboom/data/polars`` are at Re = 50,000, transcribed from
 the public repository davidedisantis/SmartBoomerangRepo (``Cl.csv``, ``Cd.csv``, ``Cm.csv``);

@@ -656,7 +656,7 @@ def main(argv: list[str] | None = None) -> int:
         "--interpolation",
         choices=["linear", "smooth"],
         default=None,
-        help="the polar's interpolation (default: the case's); smooth gives accurate tolerance tables",
+        help="the polar's interpolation (default: the case's; smooth: C2 through the same table points)",
     )
     a.add_argument("--out", default="out/aim")
     a.set_defaults(func=_aim)
