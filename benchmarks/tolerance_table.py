@@ -79,7 +79,9 @@ def measure(interp: str, rtol: float, table_rtol, free=("speed", "spin", "layove
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument(
-        "--configs", nargs="+", default=["linear:1e-6:1e-10", "smooth:1e-6:1e-10", "smooth:1e-6:1e-8"]
+        "--configs",
+        nargs="+",
+        default=["linear:1e-6:1e-11", "linear:1e-6:1e-10", "smooth:1e-6:1e-10", "smooth:1e-6:1e-8"],
     )
     ap.add_argument("--out", default="benchmarks/results/tolerance_table.json")
     a = ap.parse_args()

@@ -268,9 +268,9 @@ def aim(
         table_rtol: ``None`` (default): the table is the solve's last Jacobian, at the flights'
             tolerance. A number: one more flight at the aimed throw with ``rtol = atol =
             table_rtol`` gives it. The step-size controller watches the flight, not its tangents,
-            which converge more slowly: against central differences the table is within 1e-3
-            (relative to its column) only for a smooth polar and ``table_rtol`` near 1e-10
-            (measured in ``docs/aim_and_design.md``).
+            which converge more slowly: measured on the ``quad`` preset, the table is within 1-5%
+            of central differences at rtol 1e-6, and within 1e-3 (relative to its column) at
+            ``table_rtol=1e-11`` (``docs/aim_and_design.md``).
 
     The catch point is where the flight comes down through ``catch_height`` after its farthest
     point (:func:`catch_point`). The solve works on the flight's nearest approach to the catch

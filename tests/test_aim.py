@@ -214,22 +214,25 @@ def test_multistart_moves_on_when_a_start_stalls(monkeypatch):
 
 
 @pytest.mark.slow
-def test_tolerance_table_on_a_smooth_polar_matches_central_differences_to_1e_3():
-    """The issue's criterion: with the C2 polar and the table's flight at rtol 1e-10, every column
-    of the table is within 1e-3 (relative to the column's length) of central differences of
-    flights at the same tolerance. With the linear polar the same comparison is off by 0.4%
-    (``docs/aim_and_design.md``): the tangents of a flight through a kinked table converge slowly."""
-    case = jb.load_case("quad", n_elements=4, interpolation="smooth")
+def test_tolerance_table_at_a_tight_table_rtol_matches_central_differences_to_1e_3():
+    """The issue's criterion: with the table's flight at rtol 1e-11 (``table_rtol``), its columns
+    are within 1e-3 (relative to the column's length) of central differences of flights at the
+    same tolerance. The setting of ``benchmarks/tolerance_table.py`` (measured there: 1.2e-4,
+    4.7e-4 and 8.5e-4 for speed, spin and layover; at the solve's rtol 1e-6, 1-5%: the step-size
+    controller watches the flight, not its tangents). The spin column is left to the benchmark."""
+    case = jb.load_case("quad", n_elements=4)
     guess = case.throw.replace(speed=float(case.throw.speed) * 1.03)
-    res = jb.aim(case.model, guess, free=("speed", "layover"), t_max=case.t_max, max_iter=12, table_rtol=1e-10)
+    free = ("speed", "spin", "layover")
+    res = jb.aim(case.model, guess, free=free, t_max=case.t_max, max_iter=12, table_rtol=1e-11)
     assert res.converged, res.message
     ts = np.linspace(0, case.t_max, int(case.t_max * 100) + 1)
 
     def catch(**ch):
-        f = jb.fly(case.model, res.throw.replace(**ch), case.t_max, ts=ts, rtol=1e-10, atol=1e-10)
+        f = jb.fly(case.model, res.throw.replace(**ch), case.t_max, ts=ts, rtol=1e-11, atol=1e-11)
         return np.asarray(catch_point(f.t, f.position, f.reached, 1.5, f.state.velocity)[0])
 
-    for i, (k, h) in enumerate([("speed", 0.025), ("layover", 0.05)]):
+    for k, h in (("speed", 0.025), ("layover", 0.05)):
+        i = free.index(k)
         x = float(getattr(res.throw, k))
         fd = (catch(**{k: x + h}) - catch(**{k: x - h})) / (2 * h)
         assert np.abs(res.jacobian[:, i] - fd).max() < 1e-3 * np.linalg.norm(fd), (k, res.jacobian[:, i], fd)
