@@ -3,11 +3,11 @@
 A thrower's release varies from throw to throw (``jb.THROW_ERRORS``: 1 m/s of speed, 0.5 rev/s
 of spin, 2 degrees of layover, direction and disc angle, 1 degree of elevation; one standard
 deviation each; this example takes half of each by default, ``--errors 0.5``, with which 99% of
-the `quad`'s perturbed throws come back). ``jaxboom.design(objective="accuracy")`` minimises the mean squared distance of the catch
-point from the thrower (saturating at 5 m, as the event's rings do) over a cloud of 256 such
-throws, flown as one vmapped, differentiated batch at every step, by moving the blade pitch
-and coning and the nominal layover (the speed mostly shifts the mean catch point, which the
-start already has at the thrower).
+the `quad`'s perturbed throws come back). ``jaxboom.design(objective="accuracy")`` minimises the
+mean squared distance of the catch point from the thrower (saturating at 5 m, as the event's
+rings do) over a cloud of 256 such throws, flown as one vmapped, differentiated batch at every
+step, by moving the blade pitch and coning and the nominal layover (the speed mostly shifts the
+mean catch point, which the start already has at the thrower).
 The design is then measured on 4096 fresh throws that the optimiser never saw (another seed).
 Prints before and after, and draws both nominal flights and the two catch-point clouds.
 

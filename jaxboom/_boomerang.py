@@ -302,7 +302,9 @@ class Boomerang(eqx.Module):
             tips = proto.root + proto.offset + proto.length[:, None] * el.span_dir[:, -1, :]
             R = jnp.max(jnp.hypot(tips[:, 0], tips[:, 1]))
             disc_area = math.pi * R * R
-        return eqx.tree_at(lambda m: (m.inertia, m.disc_area), proto, (I, jnp.asarray(disc_area, jnp.result_type(float))))
+        return eqx.tree_at(
+            lambda m: (m.inertia, m.disc_area), proto, (I, jnp.asarray(disc_area, jnp.result_type(float)))
+        )
 
     def mass_properties(self, tip_mass=0.0, n: int = 64):
         """(centre of mass (3,), inertia about it (3, 3)) of thin blades plus point tip weights.

@@ -324,15 +324,13 @@ def _geometry_values(bm: dict, pol: dict) -> dict:
     )
 
 
-def _make_boomerang(bm: dict, polar: Polar | None, v: dict) -> Boomerang:
+def _make_boomerang(bm: dict, polar: Polar, v: dict) -> Boomerang:
     """The boomerang of section ``bm`` with the field values ``v`` (floats or tracers).
 
-    ``polar`` is the unscaled section polar (``None``: NACA 0012); ``v`` holds every key of
+    ``polar`` is the unscaled section polar (:func:`_unscaled_polar`); ``v`` holds every key of
     :data:`MODEL_FIELDS` (:func:`_geometry_values`, some replaced by traced values).
     """
     import jax.numpy as jnp
-
-    from ._polar import naca0012
 
     n = int(bm["n_blades"])
     ac = v["ac_offset"]
@@ -349,7 +347,6 @@ def _make_boomerang(bm: dict, polar: Polar | None, v: dict) -> Boomerang:
         azimuth = jnp.arange(n) * fold
         az = jnp.radians(azimuth)
         root = root_off * jnp.stack([jnp.cos(az), jnp.sin(az), jnp.zeros(n)], -1)
-    polar = naca0012() if polar is None else polar
     polar = polar.scaled(cl=v["cl_scale"], cd=v["cd_scale"], cm=v["cm_scale"])
     return Boomerang.from_blades(
         n_blades=n,
@@ -409,7 +406,7 @@ class Rebuild(eqx.Module):
     """
 
     model: object
-    polar: Polar | None
+    polar: Polar
     base: dict
     section: tuple = eqx.field(static=True)
     name: str = eqx.field(static=True, default="case")
