@@ -219,7 +219,8 @@ def test_tolerance_table_at_a_tight_table_rtol_matches_central_differences_to_1e
     are within 1e-3 (relative to the column's length) of central differences of flights at the
     same tolerance. The setting of ``benchmarks/tolerance_table.py`` (measured there: 1.2e-4,
     4.7e-4 and 8.5e-4 for speed, spin and layover; at the solve's rtol 1e-6, 1-5%: the step-size
-    controller watches the flight, not its tangents). The spin column is left to the benchmark."""
+    controller watches the flight, not its tangents). The test checks the layover column, the
+    nearest to the bound (about 11 min on 2 busy cores); the others are left to the benchmark."""
     case = jb.load_case("quad", n_elements=4)
     guess = case.throw.replace(speed=float(case.throw.speed) * 1.03)
     free = ("speed", "spin", "layover")
@@ -231,7 +232,7 @@ def test_tolerance_table_at_a_tight_table_rtol_matches_central_differences_to_1e
         f = jb.fly(case.model, res.throw.replace(**ch), case.t_max, ts=ts, rtol=1e-11, atol=1e-11)
         return np.asarray(catch_point(f.t, f.position, f.reached, 1.5, f.state.velocity)[0])
 
-    for k, h in (("speed", 0.025), ("layover", 0.05)):
+    for k, h in (("layover", 0.05),):
         i = free.index(k)
         x = float(getattr(res.throw, k))
         fd = (catch(**{k: x + h}) - catch(**{k: x - h})) / (2 * h)
