@@ -220,7 +220,8 @@ def test_tolerance_table_at_a_tight_table_rtol_matches_central_differences_to_1e
     same tolerance. The setting of ``benchmarks/tolerance_table.py`` (measured there: 1.2e-4,
     4.7e-4 and 8.5e-4 for speed, spin and layover; at the solve's rtol 1e-6, 1-5%: the step-size
     controller watches the flight, not its tangents). The test checks the layover column, the
-    nearest to the bound (about 11 min on 2 busy cores); the others are left to the benchmark."""
+    nearest to the bound (11 min for two columns, measured on 2 busy cores); the others are left
+    to the benchmark."""
     case = jb.load_case("quad", n_elements=4)
     guess = case.throw.replace(speed=float(case.throw.speed) * 1.03)
     free = ("speed", "spin", "layover")
