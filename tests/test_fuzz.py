@@ -3008,6 +3008,7 @@ def test_every_public_entry_point_is_driven_or_listed():
         "DesignResult": "design",
         "DesignMetrics": "design",
         "catch_cloud": "catch_cloud",
+        "THROW_ERRORS": "design",  # the defaults of throw_errors, whose bad values design refuses
         "fit_track": "fit_track",
         "TrackFit": "fit_track",
         "load_track": "load_track",
