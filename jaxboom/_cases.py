@@ -373,11 +373,9 @@ def _make_boomerang(bm: dict, polar: Polar, v: dict) -> Boomerang:
 def _unscaled_polar(path: Path, pol: dict, interpolation: str | None = None) -> Polar:
     """The case's polar before its scales (NACA 0012 when it names no tables); ``interpolation``
     overrides the file's."""
-    from ._polar import INTERPOLATIONS, naca0012
+    from ._polar import naca0012
 
-    interp = interpolation if interpolation is not None else pol.get("interpolation", "linear")
-    if interp not in INTERPOLATIONS:
-        raise ValueError(f"interpolation must be one of {INTERPOLATIONS}, got {interp!r}")
+    interp = interpolation if interpolation is not None else pol.get("interpolation", "linear")  # Polar checks it
     tables = [k for k in ("cl", "cd", "cm") if k in pol]
     if not tables:
         return naca0012(interpolation=interp)

@@ -26,6 +26,7 @@ see ``jaxboom/data/README.md``.
 from __future__ import annotations
 
 import csv
+import dataclasses
 import math
 from pathlib import Path
 
@@ -104,12 +105,7 @@ def _smooth_interp(a, x, y):
     c0 = 10 * t3 - 15 * t4 + 6 * t5  # value, right
     c1 = -4 * t3 + 7 * t4 - 3 * t5  # first derivative, right
     c2 = 0.5 * (t3 - 2 * t4 + t5)  # second derivative, right
-    return (
-        b0 * y[i]
-        + c0 * y[i + 1]
-        + hi * (b1 * m1[i] + c1 * m1[i + 1])
-        + hi * hi * (b2 * m2[i] + c2 * m2[i + 1])
-    )
+    return b0 * y[i] + c0 * y[i + 1] + hi * (b1 * m1[i] + c1 * m1[i + 1]) + hi * hi * (b2 * m2[i] + c2 * m2[i + 1])
 
 
 def _check_grid(name: str, alpha: np.ndarray, value: np.ndarray) -> None:
@@ -245,7 +241,7 @@ class Polar(eqx.Module):
             >>> round(float(smooth(jnp.radians(5.0))[0]), 4), round(float(linear(jnp.radians(5.0))[0]), 4)
             (0.884, 0.8667)
         """
-        return Polar(self.alpha_cl, self.cl, self.alpha_cd, self.cd, self.alpha_cm, self.cm, interpolation)
+        return dataclasses.replace(self, interpolation=interpolation)
 
     def __call__(self, alpha) -> tuple[Array, Array, Array]:
         """(cl, cd, cm) at ``alpha`` (radians, any shape, in [-pi, pi]).
