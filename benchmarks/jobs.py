@@ -41,6 +41,7 @@ import jax  # noqa: E402
 jax.config.update("jax_enable_x64", True)
 import diffrax  # noqa: E402
 import jax.numpy as jnp  # noqa: E402
+import numpy as np  # noqa: E402
 
 import jaxboom as jb  # noqa: E402
 from benchmarks.throughput import cpu_model, params_array, perturbed, rel_err, y0_array  # noqa: E402
@@ -158,21 +159,35 @@ def main():
     print("eager simulate_fast, 256 flights, 3 calls:", [round(e, 3) for e in eager], flush=True)
 
     # --- gradient cost ------------------------------------------------------------------------------
-    def pos(c, P=P):
-        return jb.simulate_fast(P.replace(cx0=c[0], cx1=c[1], cy1=c[2]), S, T1, devices=dev, **FAST).final.position
+    def pos(c, derivatives="ind", P=P):
+        p = P.replace(cx0=c[0], cx1=c[1], cy1=c[2])
+        return jb.simulate_fast(p, S, T1, devices=dev, derivatives=derivatives, **FAST).final.position
 
     c0 = jnp.stack([jnp.asarray(P.cx0), jnp.asarray(P.cx1), jnp.asarray(P.cy1)])  # (3, B)
     # the flights are independent, so one tangent per coefficient covers every flight: 3 tangents
     basis = jnp.eye(3)[:, :, None] * jnp.ones_like(c0)[None]
 
-    def jacobian(c):
-        return jax.vmap(lambda v: jax.jvp(pos, (c,), (v,))[1])(basis)  # (3, B, 3)
+    def jacobian(derivatives):
+        return lambda c: jax.vmap(lambda v: jax.jvp(lambda c_: pos(c_, derivatives), (c,), (v,))[1])(basis)
 
-    fwd, jac = jax.jit(pos), jax.jit(jacobian)
-    t_g = best_of({"forward": lambda: fwd(c0), "jacobian (3 columns)": lambda: jac(c0)}, args.repeats)
-    res["gradient"] = {k: dict(first_s=x, steady_s=y) for k, (x, y) in t_g.items()}
-    res["gradient"]["ratio"] = t_g["jacobian (3 columns)"][1] / t_g["forward"][1]
-    print(f"gradient: Jacobian / forward = {res['gradient']['ratio']:.2f}x", flush=True)
+    modes = {"jacobian (3 columns, ind)": "ind", "jacobian (3 columns, ind-central)": "ind-central"}
+    modes["jacobian (3 columns, ad)"] = "ad"
+    fwd = jax.jit(pos)
+    fns = {"forward": lambda: fwd(c0)}
+    for name, mode in modes.items():
+        jitted = jax.jit(jacobian(mode))
+        fns[name] = lambda f=jitted: f(c0)
+    t_g = best_of(fns, args.repeats)
+    res["gradient"] = {k: dict(first_s=x, steady_s=y, ratio=y / t_g["forward"][1]) for k, (x, y) in t_g.items()}
+    jac = {m: np.asarray(jax.jit(jacobian(m))(c0)) for m in modes.values()}
+    for m in ("ind", "ind-central"):
+        scale = np.max(np.abs(jac["ad"]), axis=(1, 2))  # per coefficient, over flights and axes
+        res["gradient"][f"error {m} vs ad"] = float(np.max(np.max(np.abs(jac[m] - jac["ad"]), axis=(1, 2)) / scale))
+    res["gradient"]["ratio"] = res["gradient"]["jacobian (3 columns, ind)"]["ratio"]
+    for k, v in res["gradient"].items():
+        if isinstance(v, dict):
+            print(f"gradient {k:36s} first {v['first_s']:6.2f} s steady {v['steady_s']:7.3f} s {v['ratio']:5.2f}x")
+    print({k: v for k, v in res["gradient"].items() if k.startswith("error")}, flush=True)
 
     out = pathlib.Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -213,10 +228,13 @@ def markdown(res) -> str:
     e = res["eager_256_s"]
     lines.append(f"\neager simulate_fast, 256 flights: {e[0]:.2f} s, {e[1]:.3f} s, {e[2]:.3f} s")
     g = res["gradient"]
-    lines.append(
-        f"\n3-coefficient Jacobian of the final position: {g['jacobian (3 columns)']['steady_s']:.3f} s against"
-        f" {g['forward']['steady_s']:.3f} s forward = **{g['ratio']:.2f}x**"
-    )
+    lines.append("\n| 3-coefficient Jacobian of the final position | first call (s) | steady (s) | x forward |")
+    lines.append("|---|---:|---:|---:|")
+    for k, v in g.items():
+        if isinstance(v, dict):
+            lines.append(f"| {k} | {v['first_s']:.2f} | {v['steady_s']:.3f} | {v['ratio']:.2f} |")
+    errs = ", ".join(f"{k}: {v:.1e}" for k, v in g.items() if k.startswith("error"))
+    lines.append(f"\nlargest difference per column, relative to the column: {errs}")
     return "\n".join(lines)
 
 

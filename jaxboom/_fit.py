@@ -9,8 +9,10 @@ weighted residual 1/2 mean(r^2), r = (X(t; theta) - y) / sigma (sigma = 1 when n
   z = (theta - theta0) / max(|theta0|, 1e-3). This keeps the constraints and gives the optimiser
   numbers of order one.
 - **Derivatives.** Forward mode throughout: the Jacobian dr/dz comes from ``jax.jacfwd``
-  through the fused engine (:func:`jaxboom.simulate_fast`; ``engine="diffrax"``: through
-  diffrax with ``ForwardMode``). For a handful of parameters that is cheaper than
+  through the fused engine (:func:`jaxboom.simulate_fast`, whose forward-mode derivative is
+  internal numerical differentiation: the flight and one perturbed copy per field fly as one
+  group of lanes on the flight's steps; ``engine="diffrax"``: through diffrax with
+  ``ForwardMode``). For a handful of parameters that is cheaper than
   reverse mode through the checkpointed adjoint (``BENCHMARKS.md``). The objective carries a
   ``custom_vjp`` whose backward pass is J^T r, so optax's ``jax.grad`` calls use it too.
 - **Optimisers.** ``"lm"`` (Levenberg-Marquardt on the forward Jacobian, the default: the
@@ -175,6 +177,7 @@ class _Problem(eqx.Module):
     max_steps: int = eqx.field(static=True)
     engine: str = eqx.field(static=True, default="fused")
     method: str = eqx.field(static=True, default="kencarp4")
+    derivatives: str = eqx.field(static=True, default="ind")  # simulate_fast(derivatives=...)
 
     def params_of(self, theta, base: Params) -> Params:
         return base.replace(**{f: theta[i] for i, f in enumerate(self.fields)})
@@ -195,6 +198,7 @@ class _Problem(eqx.Module):
                 max_steps=self.max_steps,
                 lanes=8,
                 devices=1,  # inside the fit's jit/vmap: one loop, no sharding
+                derivatives=self.derivatives,
             ).position
 
         def one(s, t):
@@ -666,9 +670,13 @@ def _check_start(params0, s0, ts, t1, model, rtol, atol, max_steps, engine="fuse
             )
 
 
-def _build_problem(params0, fit_fields, model, rtol, atol, max_steps, engine="fused", method="kencarp4"):
+def _build_problem(
+    params0, fit_fields, model, rtol, atol, max_steps, engine="fused", method="kencarp4", derivatives="ind"
+):
     theta0 = jnp.asarray([float(np.asarray(getattr(params0, f))) for f in fit_fields])
-    problem = _Problem(fit_fields, _kinds(params0, fit_fields), model, rtol, atol, max_steps, engine, method)
+    problem = _Problem(
+        fit_fields, _kinds(params0, fit_fields), model, rtol, atol, max_steps, engine, method, derivatives
+    )
     return problem, theta0
 
 

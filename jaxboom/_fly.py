@@ -142,6 +142,7 @@ def fly(
     save: str = "clip",
     metrics: bool = False,
     integrator: Integrator | None = None,
+    derivatives: str = "ind",
 ) -> Flight:
     """Fly a body model (:class:`jaxboom.models.BladeElement`) from a release, to ``t_max`` seconds.
 
@@ -172,6 +173,14 @@ def fly(
         metrics: accumulate ``FlightMetrics`` (m, s) during the flight.
         integrator: method, tolerances, first step and step limit as one
             :class:`jaxboom.Integrator` (instead of the loose keywords; not both).
+        derivatives: how ``jax.jvp``/``jax.jacfwd`` differentiate the flight, always the
+            derivative of the numerical flight with its steps held fixed: ``"ind"`` (default:
+            internal numerical differentiation, the flight and one perturbed copy per tangent
+            fly as one group of lanes on the flight's own steps; about one flight per tangent
+            in a batch, next to nothing for one flight; within about 1e-6 of each column),
+            ``"ind-central"`` (two copies per tangent, central differences, about 1e-8) or
+            ``"ad"`` (``jax.jvp`` through the loop: exact, about 3 flights per tangent).
+            Tangents of a model's own arrays always take ``"ad"`` (``docs/engine.md``).
 
     Returns:
         A :class:`Flight`. Pure JAX: forward-mode derivatives (``jax.jvp``/``jax.jacfwd``)
@@ -193,7 +202,7 @@ def fly(
         >>> round(float(flight.final.spin), 2)   # rev/s
         11.1
     """
-    from ._fused import SAVE_MODES, check_ts, check_wind
+    from ._fused import SAVE_MODES, check_derivatives, check_ts, check_wind
 
     if not hasattr(model, "rates"):
         raise TypeError(f"fly: model must be a body model (e.g. models.BladeElement), got {type(model).__name__}")
@@ -213,6 +222,7 @@ def fly(
     if isinstance(lanes, bool) or not (isinstance(lanes, (int, np.integer)) and lanes >= 1):
         raise ValueError(f"fly: lanes must be a positive integer, got {lanes!r}")
     devices = check_devices("fly", devices)
+    check_derivatives("fly", derivatives)
     if isinstance(throw, Throw):
         throw.validate()
         n, batched = _batch_n(throw, wind)  # before the geometry check broadcasts the fields
@@ -246,6 +256,7 @@ def fly(
         n_save=n_save,
         metrics=bool(metrics),
         devices=int(devices),
+        derivatives=derivatives,
         layout="body",
     )
     wind_a = jnp.zeros(3) if wind is None else jnp.asarray(wind, jnp.result_type(float))

@@ -14,9 +14,12 @@ module validates the inputs, calls the compiled solve and builds a :class:`~jaxb
   by stability (h |lambda| inside the stability region) whatever the tolerance.
 
 **Derivatives.** Forward mode (``jax.jvp``, ``jax.jacfwd``) differentiates the discrete
-solution with the accepted step sizes held fixed (the controller is under ``stop_gradient``):
-the derivative of the numerical flight, accurate to the tolerance, at the final state, the
-saved states and the metrics. Reverse mode is not available through the while loop; use
+solution with the accepted step sizes held fixed: the derivative of the numerical flight,
+accurate to the tolerance, at the final state, the saved states and the metrics. By default
+(``derivatives="ind"``) it is computed by internal numerical differentiation: the flight and
+one perturbed copy per tangent fly as one group of lanes on the flight's own steps
+(:mod:`jaxboom._engine._flight`); ``derivatives="ad"`` carries the tangents through the loop
+with ``jax.jvp``. Reverse mode is not available through the while loop; use
 :func:`jaxboom.simulate` for it.
 """
 
@@ -27,7 +30,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from ._checks import check_scalar, is_concrete, real_array
-from ._engine import METHODS, Config, solve
+from ._engine import DERIVATIVES, METHODS, Config, solve
 from ._engine._layout import state_of
 from ._metrics import FlightMetrics
 from ._options import Integrator, check_devices, resolve_integrator
@@ -99,6 +102,11 @@ def check_wind(who: str, wind, n: int):
         raise ValueError(f"{who}: wind must be finite, got {wind!r}")
 
 
+def check_derivatives(where: str, derivatives) -> None:
+    if not (isinstance(derivatives, str) and derivatives in DERIVATIVES):
+        raise ValueError(f"{where}: derivatives must be one of {DERIVATIVES}, got {derivatives!r}")
+
+
 def _check(params, state0, t1, t0, method, rtol, atol, lanes, devices, max_steps, model, save, u_min):
     if not isinstance(params, Params):
         raise TypeError(f"params must be a jaxboom.Params, got {type(params).__name__}")
@@ -142,6 +150,7 @@ def simulate_fast(
     save: str = "clip",
     metrics: bool = False,
     integrator: Integrator | None = None,
+    derivatives: str = "ind",
 ) -> Trajectory:
     """Fly one boomerang or a batch with the fused engine (see :mod:`jaxboom._engine`).
 
@@ -199,6 +208,14 @@ def simulate_fast(
         metrics: accumulate :class:`~jaxboom.FlightMetrics` on the fly.
         integrator: the method, tolerances, first step and step limit as one
             :class:`jaxboom.Integrator` (instead of the loose keywords; not both).
+        derivatives: how ``jax.jvp``/``jax.jacfwd`` differentiate the flight, always the
+            derivative of the numerical flight with its steps held fixed: ``"ind"`` (default:
+            internal numerical differentiation, the flight and one perturbed copy per tangent
+            fly as one group of lanes on the flight's own steps; about one flight per tangent
+            in a batch, next to nothing for one flight; within about 1e-6 of each column),
+            ``"ind-central"`` (two copies per tangent, central differences, about 1e-8) or
+            ``"ad"`` (``jax.jvp`` through the loop: exact, about 3 flights per tangent).
+            Tangents of a model's own arrays always take ``"ad"`` (``docs/engine.md``).
 
     Returns:
         Trajectory: JAX arrays, with the leading axis B for a batched input; ``metrics`` is
@@ -230,6 +247,7 @@ def simulate_fast(
     )
     method, rtol, atol, dt0, max_steps = opts.method, opts.rtol, opts.atol, opts.dt0, opts.max_steps
     devices = check_devices("simulate_fast", devices)
+    check_derivatives("simulate_fast", derivatives)
     resolved = _check(params, state0, t1, t0, method, rtol, atol, lanes, devices, max_steps, model, save, u_min)
     extra = {}
     if wind is not None:
@@ -259,6 +277,7 @@ def simulate_fast(
         n_save=n_save,
         metrics=bool(metrics),
         devices=int(devices),
+        derivatives=derivatives,
     )
     wind_a = jnp.zeros(3) if wind is None else jnp.asarray(wind)
     # times and the first step as arrays, not Python floats: a new t1 reuses the compilation

@@ -51,19 +51,31 @@ def test_lm_reaches_the_same_optimum(observed, fit_lbfgs):
     np.testing.assert_allclose(r.covariance, fit_lbfgs.covariance, rtol=1e-4)
 
 
-def test_objective_gradient_matches_finite_differences(observed):
-    """The custom (forward-mode) gradient of the objective equals central differences."""
+@pytest.mark.parametrize("derivatives", ["ad", "ind"])
+def test_objective_gradient_matches_finite_differences(observed, derivatives):
+    """The custom (forward-mode) gradient of the objective equals central differences.
+
+    ``"ad"`` (jax.jvp through the loop) component by component to 1e-6; ``"ind"`` (the
+    default: forward differences of perturbed lanes on the flight's steps, about 1e-6 of each
+    Jacobian column) to 1e-6 of the gradient's norm: near the optimum J^T r cancels, and its
+    smallest component (-4.65 beside 503 and 6301) is off by 2e-5 of itself.
+    """
     fields, s0, ts, pos, w, t1, _ = F._prepare(
         START, S, TS[:60], observed[:60], ("cx0", "cx1", "cy1"), None, "averaged"
     )
-    problem, theta0 = F._build_problem(START, fields, "averaged", 1e-11, 1e-13, 200_000, "fused", "dopri5")
+    problem, theta0 = F._build_problem(
+        START, fields, "averaged", 1e-11, 1e-13, 200_000, "fused", "dopri5", derivatives=derivatives
+    )
     data = (START, s0, jnp.asarray(ts), jnp.asarray(pos), jnp.asarray(w), theta0, jnp.asarray(t1))
     f = jax.jit(F._objective(problem))
     z0 = F._to_z(theta0, problem.kinds, theta0)
-    g = jax.jit(jax.grad(f))(z0, data)
+    g = np.asarray(jax.jit(jax.grad(f))(z0, data))
     h = 1e-5
-    fd = [(f(z0.at[i].add(h), data) - f(z0.at[i].add(-h), data)) / (2 * h) for i in range(3)]
-    np.testing.assert_allclose(np.asarray(g), np.asarray(fd), rtol=1e-6)
+    fd = np.asarray([(f(z0.at[i].add(h), data) - f(z0.at[i].add(-h), data)) / (2 * h) for i in range(3)])
+    if derivatives == "ad":
+        np.testing.assert_allclose(g, fd, rtol=1e-6)
+    else:
+        np.testing.assert_allclose(g, fd, rtol=0, atol=1e-6 * np.linalg.norm(fd))
 
 
 def test_parameterisation_round_trip():

@@ -5,7 +5,9 @@ Layout of the package:
 - :mod:`._tableaus`: the Runge-Kutta coefficients, read from diffrax (``Dopri5``, ``KenCarp4``);
 - :mod:`._layout`: the structure-of-arrays rows and a model's derivative on them, through the
   one rigid-body core :func:`jaxboom.rigid_body_rates`;
-- :mod:`._loop`: the lane-refill while loop (steps, controller, saves, events, metrics).
+- :mod:`._loop`: the lane-refill while loop (steps, controller, saves, events, metrics);
+- :mod:`._flight`: the flights on rows (one device or sharded) and their forward-mode
+  derivative by internal numerical differentiation (perturbed lanes sharing the steps).
 
 :func:`solve` is the compiled entry point used by :func:`jaxboom.simulate_fast`, and through
 it by ``simulate_batch``, ``sweep``, ``fit``, ``fit_batch`` and the CLI. It is an
@@ -16,19 +18,16 @@ compilation.
 
 from __future__ import annotations
 
-import math
-
 import equinox as eqx
 import jax
 import jax.numpy as jnp
-import numpy as np
-from jax.sharding import Mesh, PartitionSpec
 
+from ._flight import DERIVATIVES, fly_rows
 from ._layout import PARAM_FIELDS, derivative, param_rows, state_rows
-from ._loop import Config, initial_step, solve_block
+from ._loop import Config, initial_step
 from ._tableaus import TABLEAUS
 
-__all__ = ["Config", "solve", "solve_body", "METHODS"]
+__all__ = ["Config", "solve", "solve_body", "METHODS", "DERIVATIVES"]
 
 METHODS = tuple(TABLEAUS)
 _J = PARAM_FIELDS.index("J")
@@ -61,14 +60,7 @@ def solve(model, params, state0, t0, t1, ts, wind, dt0, n: int, cfg: Config) -> 
         tsa = jnp.broadcast_to(tsa, (n, cfg.n_save))
     else:
         tsa = jnp.zeros((n, 1), dtype)
-    J_of = lambda Pr: Pr[_J]
-
-    def block(P_, Y_, d_, ts_):
-        return solve_block(f, J_of, P_, Y_, d_, ts_, t0, t1, cfg)
-
-    if cfg.devices <= 1:
-        return block(P, Y0, dt0s, tsa)
-    return _sharded(block, P, Y0, dt0s, tsa, cfg)
+    return fly_rows(model, cfg, P, Y0, dt0s, tsa, t0, t1)
 
 
 @eqx.filter_jit
@@ -94,47 +86,4 @@ def solve_body(model, state0, t0, t1, ts, wind, dt0, n: int, cfg: Config) -> dic
         tsa = jnp.broadcast_to(jnp.asarray(ts, dtype), (n, cfg.n_save))
     else:
         tsa = jnp.zeros((n, 1), dtype)
-
-    def block(P_, Y_, d_, ts_):
-        return solve_block(f, None, P_, Y_, d_, ts_, t0, t1, cfg)
-
-    if cfg.devices <= 1:
-        return block(P, Y0, dt0s, tsa)
-    return _sharded(block, P, Y0, dt0s, tsa, cfg)
-
-
-def _sharded(block, P, Y0, dt0s, tsa, cfg: Config):
-    """Each of ``cfg.devices`` local devices runs its own refill loop over a contiguous block."""
-    devices = cfg.devices
-    n = Y0.shape[1]
-    per = int(math.ceil(n / devices))
-    pad = per * devices - n
-    if pad:
-        P = jnp.concatenate([P, jnp.repeat(P[:, -1:], pad, axis=1)], axis=1)
-        Y0 = jnp.concatenate([Y0, jnp.repeat(Y0[:, -1:], pad, axis=1)], axis=1)
-        dt0s = jnp.concatenate([dt0s, jnp.repeat(dt0s[-1:], pad)])
-        tsa = jnp.concatenate([tsa, jnp.repeat(tsa[-1:], pad, axis=0)], axis=0)
-    mesh = Mesh(np.asarray(jax.devices()[:devices]), ("d",))
-    col, vec = PartitionSpec(None, "d"), PartitionSpec("d")
-    out_specs = dict(Y=col, t=vec, status=vec, steps=vec)
-    if cfg.n_save:
-        out_specs["save"] = col
-    if cfg.metrics:
-        from ._loop import _Metrics
-
-        out_specs["metrics"] = _Metrics(*([vec] * len(_Metrics._fields)))
-    fn = jax.shard_map(block, mesh=mesh, in_specs=(col, col, vec, vec), out_specs=out_specs, check_vma=False)
-    res = fn(P, Y0, dt0s, tsa)
-    return _trim(res, n)
-
-
-def _trim(res, n):
-    out = {}
-    for k, v in res.items():
-        if k in ("Y", "save"):
-            out[k] = v[:, :n]
-        elif k == "metrics":
-            out[k] = type(v)(*(a[:n] for a in v))
-        else:
-            out[k] = v[:n]
-    return out
+    return fly_rows(model, cfg, P, Y0, dt0s, tsa, t0, t1)

@@ -57,6 +57,10 @@ class Config(NamedTuple):
     metrics: bool
     devices: int
     layout: str = "semi"  # "semi" (the paper's semi-body rows) | "body" (the full rigid body)
+    # lanes j*group .. j*group + group - 1 fly with the step sequence of lane j*group (the
+    # lead): the perturbed copies of internal numerical differentiation (._flight)
+    group: int = 1
+    derivatives: str = "ind"  # forward-mode derivatives: "ind" (._flight) | "ad" (jax.jvp through the loop)
 
 
 def _combine(Ya, h, coefs, ks):
@@ -245,7 +249,17 @@ def solve_block(f, J_of, Pall, Y0all, dt0all, ts_all, t0, t1, cfg: Config):
     X = pos[0]
     rtol, atol = cfg.rtol, cfg.atol
     n = Y0all.shape[1]
-    lanes = min(cfg.lanes, n)
+    g = cfg.group
+    if n % g:
+        raise ValueError(f"the number of flights ({n}) must be a multiple of the group ({g})")
+    lanes = max(g, min(cfg.lanes, n) // g * g)
+
+    def lead(a):
+        """Each group's lead value on all its lanes (the identity without groups)."""
+        return a if g == 1 else jnp.repeat(a.reshape(-1, g)[:, 0], g)
+
+    def all_of(a):
+        return a if g == 1 else jnp.repeat(jnp.all(a.reshape(-1, g), axis=1), g)
     dtype = Y0all.dtype
     n_save = cfg.n_save
     zf = jnp.zeros(lanes, dtype)
@@ -298,11 +312,11 @@ def solve_block(f, J_of, Pall, Y0all, dt0all, ts_all, t0, t1, cfg: Config):
         h = jnp.where(hit, t_target - t, h_prop)
         Y1, err, f0, f1 = step(fl, Ya, t, h, None if J_of is None else J_of(P))
         sc = atol + rtol * jnp.maximum(jnp.abs(Ya[rows]), jnp.abs(Y1[rows]))
-        e = jax.lax.stop_gradient(jnp.sqrt(jnp.mean((err[rows] / sc) ** 2, axis=0)))
-        finite = jnp.isfinite(e) & jnp.all(jnp.isfinite(Y1), axis=0)
+        e = lead(jax.lax.stop_gradient(jnp.sqrt(jnp.mean((err[rows] / sc) ** 2, axis=0))))
+        finite = all_of(jnp.isfinite(e) & jnp.all(jnp.isfinite(Y1), axis=0))
         ok = active & finite & (e <= 1.0)
         if cfg.stop_at_ground:
-            x0, x1 = jax.lax.stop_gradient(Ya[X]), jax.lax.stop_gradient(Y1[X])
+            x0, x1 = lead(jax.lax.stop_gradient(Ya[X])), lead(jax.lax.stop_gradient(Y1[X]))
             crossing = ok & (x1 < 0)
             landed = crossing & (-x1 <= atol)
             secant = crossing & ~landed
@@ -355,7 +369,7 @@ def solve_block(f, J_of, Pall, Y0all, dt0all, ts_all, t0, t1, cfg: Config):
         n_acc = c["n_acc"] + accept
         n_bad = c["n_bad"] + (active & ~finite)
         done = accept & hit & (t_target >= t1)
-        stalled = accept & (lay.speed(Ya) < cfg.u_min)
+        stalled = accept & lead(lay.speed(Ya) < cfg.u_min)
         failed = n_bad > _MAX_NONFINITE
         maxed = n_try >= cfg.max_steps
         status = jnp.full(lanes, COMPLETED, jnp.int32)
