@@ -36,6 +36,9 @@ def main():
     ap.add_argument("--out", default="benchmarks/results")
     ap.add_argument("--batch", type=int, default=64)
     ap.add_argument("--fits-only", action="store_true", help="only the single-fit table (lm against optx-lm)")
+    ap.add_argument(
+        "--targets", action="store_true", help="only issue 11's targets: fused LM fits (two tolerances) and fit_batch"
+    )
     args = ap.parse_args()
     P, S = jb.Params.paper(), jb.State.paper()
     ts = np.linspace(0.0, 3000.0, 201)[1:]
@@ -48,6 +51,8 @@ def main():
         ("fused", "lbfgs", dict()),
         ("diffrax", "lm", dict(rtol=1e-8, atol=1e-10)),
     ]
+    if args.targets:
+        configs = [c for c in configs if c[0] == "fused" and c[1] == "lm"]
     truth = np.array([0.01, 4.0, 5.0])
     for engine, opt, tol in configs:
         obs = jb.synthetic_observations(P, S, ts, noise=0.1, seed=1)
@@ -83,6 +88,9 @@ def main():
             f" {int(np.sum(rb.converged))} converged",
             flush=True,
         )
+    if args.targets:
+        _write(args, res)
+        return
     # gradient cost relative to one forward flight
     obs = jnp.asarray(clean)
 
@@ -144,7 +152,7 @@ def _write(args, res):
     )
     out = pathlib.Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    name = "fitting_fits.json" if args.fits_only else "fitting.json"
+    name = "fitting_fits.json" if args.fits_only else "fitting_targets.json" if args.targets else "fitting.json"
     (out / name).write_text(json.dumps(res, indent=1))
     print(f"wrote {out / name}")
 

@@ -80,12 +80,20 @@ def main():
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--strip-t1", type=float, default=200.0)
     ap.add_argument("--out", default="benchmarks/results")
+    ap.add_argument("--gradient-only", action="store_true", help="only the Jacobian table (jobs_gradient.json)")
     args = ap.parse_args()
+    n, dev = args.n, min(2, len(jax.devices()))
+    if args.gradient_only:
+        res = dict(machine=dict(cpu=cpu_model(), cores=os.cpu_count(), devices=dev, jax=jax.__version__), n=n)
+        res["gradient"] = _gradient(perturbed(n), jb.State.paper(), dev, args.repeats)
+        out = pathlib.Path(args.out)
+        out.mkdir(parents=True, exist_ok=True)
+        (out / "jobs_gradient.json").write_text(json.dumps(res, indent=1))
+        return
     import numba
 
     from benchmarks.peers import numba_dopri5
 
-    n, dev = args.n, min(2, len(jax.devices()))
     numba_dopri5.compile()
     numba.set_num_threads(dev)
     S = jb.State.paper()
@@ -158,7 +166,17 @@ def main():
     res["eager_256_s"] = eager
     print("eager simulate_fast, 256 flights, 3 calls:", [round(e, 3) for e in eager], flush=True)
 
-    # --- gradient cost ------------------------------------------------------------------------------
+    res["gradient"] = _gradient(P, S, dev, args.repeats)
+
+    out = pathlib.Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "jobs.json").write_text(json.dumps(res, indent=1))
+    print(markdown(res))
+
+
+def _gradient(P, S, dev, repeats) -> dict:
+    """The 3-coefficient Jacobian of the batch's final positions, each derivatives mode, against the flight."""
+
     def pos(c, derivatives="ind", P=P):
         p = P.replace(cx0=c[0], cx1=c[1], cy1=c[2])
         return jb.simulate_fast(p, S, T1, devices=dev, derivatives=derivatives, **FAST).final.position
@@ -177,22 +195,18 @@ def main():
     for name, mode in modes.items():
         jitted = jax.jit(jacobian(mode))
         fns[name] = lambda f=jitted: f(c0)
-    t_g = best_of(fns, args.repeats)
-    res["gradient"] = {k: dict(first_s=x, steady_s=y, ratio=y / t_g["forward"][1]) for k, (x, y) in t_g.items()}
+    t_g = best_of(fns, repeats)
+    g = {k: dict(first_s=x, steady_s=y, ratio=y / t_g["forward"][1]) for k, (x, y) in t_g.items()}
     jac = {m: np.asarray(jax.jit(jacobian(m))(c0)) for m in modes.values()}
     for m in ("ind", "ind-central"):
         scale = np.max(np.abs(jac["ad"]), axis=(1, 2))  # per coefficient, over flights and axes
-        res["gradient"][f"error {m} vs ad"] = float(np.max(np.max(np.abs(jac[m] - jac["ad"]), axis=(1, 2)) / scale))
-    res["gradient"]["ratio"] = res["gradient"]["jacobian (3 columns, ind)"]["ratio"]
-    for k, v in res["gradient"].items():
+        g[f"error {m} vs ad"] = float(np.max(np.max(np.abs(jac[m] - jac["ad"]), axis=(1, 2)) / scale))
+    g["ratio"] = g["jacobian (3 columns, ind)"]["ratio"]
+    for k, v in g.items():
         if isinstance(v, dict):
             print(f"gradient {k:36s} first {v['first_s']:6.2f} s steady {v['steady_s']:7.3f} s {v['ratio']:5.2f}x")
-    print({k: v for k, v in res["gradient"].items() if k.startswith("error")}, flush=True)
-
-    out = pathlib.Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "jobs.json").write_text(json.dumps(res, indent=1))
-    print(markdown(res))
+    print({k: v for k, v in g.items() if k.startswith("error")}, flush=True)
+    return g
 
 
 def markdown(res) -> str:

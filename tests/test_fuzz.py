@@ -1532,6 +1532,19 @@ def _(v):
     jb.fly(M(), T(), 1.0, devices=v)
 
 
+BAD_DERIVATIVES = listed(["fd", "AD", "central", "", None, 1, ("ind",)])
+
+
+@bad("fly", "unknown derivatives mode", BAD_DERIVATIVES, ("derivatives",))
+def _(v):
+    jb.fly(M(), T(), 1.0, derivatives=v)
+
+
+@bad("simulate_fast", "unknown derivatives mode", BAD_DERIVATIVES, ("derivatives",))
+def _(v):
+    jb.simulate_fast(P(), S(), 10.0, derivatives=v)
+
+
 @bad(
     "fly",
     "dt0 non-positive, NaN or not a scalar",
