@@ -260,6 +260,7 @@ def solve_block(f, J_of, Pall, Y0all, dt0all, ts_all, t0, t1, cfg: Config):
 
     def all_of(a):
         return a if g == 1 else jnp.repeat(jnp.all(a.reshape(-1, g), axis=1), g)
+
     dtype = Y0all.dtype
     n_save = cfg.n_save
     zf = jnp.zeros(lanes, dtype)
