@@ -173,14 +173,10 @@ def fly(
         metrics: accumulate ``FlightMetrics`` (m, s) during the flight.
         integrator: method, tolerances, first step and step limit as one
             :class:`jaxboom.Integrator` (instead of the loose keywords; not both).
-        derivatives: how ``jax.jvp``/``jax.jacfwd`` differentiate the flight, always the
-            derivative of the numerical flight with its steps held fixed: ``"ind"`` (default:
-            internal numerical differentiation, the flight and one perturbed copy per tangent
-            fly as one group of lanes on the flight's own steps; about one flight per tangent
-            in a batch, next to nothing for one flight; within about 1e-6 of each column),
-            ``"ind-central"`` (two copies per tangent, central differences, about 1e-8) or
-            ``"ad"`` (``jax.jvp`` through the loop: exact, about 3 flights per tangent).
-            Tangents of a model's own arrays always take ``"ad"`` (``docs/engine.md``).
+        derivatives: ``"ind"`` (default), ``"ind-central"`` or ``"ad"``: how
+            ``jax.jvp``/``jax.jacfwd`` differentiate the flight, as in
+            :func:`jaxboom.simulate_fast`. A tangent of the model's own arrays (its geometry)
+            always takes ``"ad"``.
 
     Returns:
         A :class:`Flight`. Pure JAX: forward-mode derivatives (``jax.jvp``/``jax.jacfwd``)
@@ -189,7 +185,7 @@ def fly(
     Raises:
         TypeError: ``model`` is not a body model, or ``throw`` neither a :class:`Throw` nor a
             :class:`BodyState`.
-        ValueError: an unknown or implicit method or save mode; a throw out of range or whose
+        ValueError: an unknown or implicit method, save or derivatives mode; a throw out of range or whose
             disc angle no yaw reaches; inconsistent batch sizes; bad ``ts`` or ``wind``; bad
             tolerances, lanes or devices; a release height <= 0 with ``stop_at_ground``.
 

@@ -223,7 +223,7 @@ def simulate_fast(
 
     Raises:
         TypeError: ``params``/``state0`` of the wrong type.
-        ValueError: an unknown method, model or save mode; non-finite or out-of-range
+        ValueError: an unknown method, model, save or derivatives mode; non-finite or out-of-range
             values; inconsistent batch sizes; bad ``ts`` or ``wind``; X1 <= 0 at launch with
             ``stop_at_ground``.
 

@@ -167,8 +167,9 @@ def _float0_like(x):
 
 def _flight_jvp(static, cfg, primals, tangents):
     arrs, P, Y0, dt0s, tsa, t0, t1 = primals
-    d_arrs, dP, dY0, _, dts, dt0, dt1 = tangents
-    if cfg.derivatives == "ad" or not (_is_zero(d_arrs) and _is_zero(dt0) and _is_zero(dt1)):
+    d_arrs, dP, dY0, _, dts, d_t0, d_t1 = tangents
+    # the first step (dt0s) is a setting, not a differentiable input: its tangent is dropped
+    if cfg.derivatives == "ad" or not (_is_zero(d_arrs) and _is_zero(d_t0) and _is_zero(d_t1)):
         tang = _instantiate(tangents, primals)
         tang = (tang[0], tang[1], tang[2], jnp.zeros_like(dt0s), tang[4], tang[5], tang[6])
         res, dres = jax.jvp(functools.partial(_plain, static, cfg), primals, tang)
