@@ -12,7 +12,7 @@ import numpy as np
 from jax.sharding import Mesh, NamedSharding, PartitionSpec
 
 from ._checks import real_array
-from ._options import check_devices, resolve_integrator
+from ._options import DEFAULT_MAX_STEPS, check_devices, resolve_integrator
 from ._params import Params
 from ._simulate import Trajectory, simulate, validate_flight
 from ._state import State
@@ -245,7 +245,7 @@ def _fused_chunks(params, state0, t1, ts, model, n, chunk, n_dev, wind, kwargs):
         kwargs["atol"],
         kwargs.get("lanes", 512),
         kwargs["devices"],
-        kwargs.get("max_steps", 200_000),
+        kwargs.get("max_steps", DEFAULT_MAX_STEPS),
         model,
         kwargs.get("save", "clip"),
         kwargs.get("u_min", 1e-2),

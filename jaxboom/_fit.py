@@ -492,9 +492,22 @@ def _run_optx_lm(problem, z0, data, max_iter, gtol, ftol):
 
     tol = max(float(ftol) ** 0.5, 1e-10)  # ftol bounds a relative decrease of r^2: sqrt for r and z
     solver = optx.LevenbergMarquardt(rtol=tol, atol=tol)
-    sol = optx.least_squares(
-        lambda z, d: problem.residuals(z, d), solver, z0, args=data, max_steps=max_iter, throw=False
-    )
+
+    # optimistix linearises the residuals (jax.linearize). The engine's derivative flies the
+    # primal inside its group of perturbed lanes, which linearize cannot split into a known
+    # primal and a linear tangent; so the residuals carry their own rule: the Jacobian from the
+    # primal (jacfwd), times the tangent.
+    @jax.custom_jvp
+    def residuals(z, d):
+        return problem.residuals(z, d)
+
+    @residuals.defjvp
+    def _(primals, tangents):
+        z, d = primals
+        r, jac = problem.res_jac(z, d)
+        return r, jac @ tangents[0]
+
+    sol = optx.least_squares(residuals, solver, z0, args=data, max_steps=max_iter, throw=False)
     z = sol.value
     k = sol.stats["num_steps"]
     r, jac = problem.res_jac(z, data)

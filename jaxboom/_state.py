@@ -273,8 +273,11 @@ class State(eqx.Module):
 
     @property
     def position(self) -> Float[Array, "*batch 3"]:
-        """(X1, Y1, Z1) stacked on a trailing axis."""
-        return jnp.stack(jnp.broadcast_arrays(self.X1, self.Y1, self.Z1), axis=-1)
+        """(X1, Y1, Z1) stacked on a trailing axis: numpy when the fields are numpy (a job's
+        result on the host), else a JAX array."""
+        xs = (self.X1, self.Y1, self.Z1)
+        xnp = np if all(isinstance(a, (np.ndarray, np.generic)) for a in xs) else jnp
+        return xnp.stack(xnp.broadcast_arrays(*xs), axis=-1)
 
     @property
     def euler(self) -> Float[Array, "*batch 3"]:

@@ -84,7 +84,7 @@ import zlib
 
 import numpy as np
 
-from ._options import check_devices
+from ._options import DEFAULT_MAX_STEPS, check_devices
 
 __all__ = ["sweep", "load_spec", "sample_inputs", "validate_spec", "check_samples"]
 
@@ -121,7 +121,7 @@ _DEFAULTS = dict(
     x64=True,
     engine="fused",
     method="kencarp4",
-    max_steps=200_000,
+    max_steps=DEFAULT_MAX_STEPS,
     lanes=512,
     preset=None,
 )

@@ -531,7 +531,7 @@ def _throw(args: argparse.Namespace) -> int:
         wind = [0.0, -args.wind * np.cos(a) / V0, -args.wind * np.sin(a) / V0]
     model = Strip(law=BoundedLaw(), n_gamma=args.n_gamma, n_wings=args.n_wings)
     fly = simulate_fast if args.engine == "fused" else simulate
-    tr = fly(params, state0, t1, ts=ts, model=model, wind=wind, rtol=1e-7, atol=1e-9, max_steps=10**6)
+    tr = fly(params, state0, t1, ts=ts, model=model, wind=wind, rtol=1e-7, atol=1e-9)
     si = trajectory_si(tr, l=l, V0=V0)
     summ = flight_summary(tr)
     ok = np.asarray(tr.reached)

@@ -188,5 +188,71 @@ def test_module_docstrings_list_what_exists():
 
     for name in tuple(jb.PRESETS) + tuple(BODY_PRESETS):
         assert f'"{name}"' in jb.__doc__ or f"``{name}``" in jb.__doc__, name
-    for cmd in ("paper", "throw", "fit", "sweep", "aim"):
+    for cmd in _cli_commands():
         assert f"jaxboom {cmd}" in jaxboom.cli.__doc__, cmd
+
+
+def _cli_commands() -> list[str]:
+    """The subcommands as the CLI's own parser lists them (``jaxboom --help``)."""
+    import contextlib
+    import io
+    import re
+
+    import jaxboom.cli
+
+    buf = io.StringIO()
+    with contextlib.redirect_stdout(buf), pytest.raises(SystemExit):
+        jaxboom.cli.main(["--help"])
+    cmds = re.search(r"\{([a-z_,]+)\}", buf.getvalue()).group(1).split(",")
+    assert {"paper", "throw", "fit", "sweep", "aim"} <= set(cmds)
+    return cmds
+
+
+def test_return_types_are_the_documented_ones(tmp_path):
+    """Regression: some functions returned numpy arrays and others JAX arrays without saying so.
+    ``docs/api_conventions.md`` (Return types): the pure-JAX flights return JAX arrays, the jobs
+    numpy arrays."""
+    P, S = jb.Params.paper(), jb.State.paper()
+    is_jax = lambda tree: all(isinstance(a, jax.Array) for a in jax.tree_util.tree_leaves(tree))
+    is_np = lambda tree: all(isinstance(a, (np.ndarray, np.generic)) for a in jax.tree_util.tree_leaves(tree))
+    tr = jb.simulate_fast(P, S, 20.0, ts=np.linspace(0.0, 20.0, 5))
+    assert is_jax(tr.position) and is_jax(tr.final) and is_jax(jb.flight_summary(tr))
+    assert is_jax(jb.simulate(P, S, 20.0).final)
+    batch = jb.simulate_batch(P.replace(cy1=np.array([4.9, 5.1])), S, 20.0, ts=np.linspace(0.0, 20.0, 5))
+    assert is_np(batch.position) and is_np(batch.final)
+    obs = jb.synthetic_observations(P, S, np.linspace(1.0, 20.0, 4))
+    assert is_np(obs)
+    csv_path = tmp_path / "obs.csv"
+    rows = [f"{t},{a},{b},{c}" for t, (a, b, c) in zip(range(1, 5), obs, strict=True)]
+    csv_path.write_text("t,X1,Y1,Z1\n" + "\n".join(rows))
+    assert all(is_np(x) for x in jb.load_observations(csv_path))
+
+
+def test_fit_options_travel_as_one_bundle():
+    """Regression: ``_fit._setup_and_run`` passed 16 positional options through; they are one
+    ``_FitOptions`` now."""
+    import inspect
+
+    from jaxboom import _fit
+
+    sig = inspect.signature(_fit._setup_and_run)
+    assert len(sig.parameters) <= 8, list(sig.parameters)
+    assert "_FitOptions" in str(list(sig.parameters.values())[-1].annotation)
+
+
+def test_no_module_changes_global_jax_configuration():
+    """Regression: ``jaxboom.cli.main()`` turned on ``jax_enable_x64`` for the whole process.
+    No call ``jax.config.update(...)`` (or ``config.update``) is left in the package; float64 in
+    the CLI and sweeps is the ``enable_x64`` context of ``jaxboom._compat``."""
+    import ast
+    import pathlib
+
+    root = pathlib.Path(jb.__file__).parent
+    offenders = []
+    for path in root.rglob("*.py"):
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.Call) and isinstance(node.func, ast.Attribute) and node.func.attr == "update":
+                target = ast.unparse(node.func.value)
+                if target.endswith("config"):
+                    offenders.append(f"{path.relative_to(root)}:{node.lineno}: {ast.unparse(node)}")
+    assert not offenders, offenders

@@ -37,6 +37,19 @@ def test_adam_honours_its_stopping_rule():
 
 
 @pytest.mark.slow
+def test_optimistix_lm_reaches_the_same_optimum_as_ours():
+    """``optimizer="optx-lm"`` (kept for the comparison in BENCHMARKS.md) on the same residuals
+    and Jacobian reaches our LM's optimum, to 1e-2 standard errors."""
+    observed = jb.synthetic_observations(P, S, TS[:100], noise=0.1, seed=7)
+    a = jb.fit(START, S, TS[:100], observed, optimizer="lm")
+    b = jb.fit(START, S, TS[:100], observed, optimizer="optx-lm")
+    assert bool(a.converged) and bool(b.converged), (a.message, b.message)
+    for f in TRUTH:
+        d = abs(float(getattr(a.params, f)) - float(getattr(b.params, f)))
+        assert d < 1e-2 * float(a.stderr[f]), (f, d)
+
+
+@pytest.mark.slow
 def test_two_flights_share_the_coefficients():
     s2 = jb.State.paper().replace(Omega3=1.7)
     both = jax.tree_util.tree_map(lambda a, b: jnp.stack([jnp.asarray(a), jnp.asarray(b)]), S, s2)

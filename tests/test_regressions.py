@@ -3,6 +3,7 @@
 import jax
 import jax.numpy as jnp
 import numpy as np
+import pytest
 
 import jaxboom as jb
 
@@ -78,3 +79,13 @@ def test_fit_with_a_model_holding_arrays():
     res = jb.fit(P.replace(beta=0.03), S, ts, obs, fields=("beta",), model=model, sigma=1e-3)
     assert bool(res.converged), res.message
     assert abs(float(res.params.beta) - float(P.beta)) < 1e-5
+
+
+def test_simulate_batch_checks_every_row_of_a_batched_state():
+    """Regression: simulate_batch validated only row 0 of a batched state; a later row launched
+    at the ground is refused before anything flies, on both engines."""
+    P = jb.Params.paper()
+    S = jb.State.paper().replace(X1=jnp.array([1.0, 1.0, 0.0]))
+    for engine in ("fused", "diffrax"):
+        with pytest.raises(ValueError, match="X1"):
+            jb.simulate_batch(P, S, 10.0, engine=engine)

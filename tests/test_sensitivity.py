@@ -45,7 +45,7 @@ def test_ind_matches_the_jvp_through_the_loop(jac_ad, derivatives, tol):
     """Four columns (three parameters, one initial-state component) at seven saved times.
 
     A wrong quotient (a missing delta, the wrong lane, the wrong sign of the central pair)
-    is off by O(1); forward differences reach 2e-6 of a column here, central ~1e-9.
+    is off by O(1); forward differences reach 2e-6 of a column here, central ~1e-8.
     """
     jac = np.asarray(jax.jit(jax.jacfwd(lambda z: _flight(z, derivatives)))(Z0))
     err = _col_err(jac, jac_ad)
@@ -65,6 +65,23 @@ def test_zero_tangents_are_exact_zeros():
     """A zero direction flies a copy identical to the lead: exact zeros, not rounding."""
     _, dy = jax.jvp(lambda z: _flight(z, "ind"), (Z0,), (jnp.zeros(4),))
     np.testing.assert_array_equal(np.asarray(dy), 0.0)
+
+
+def test_a_row_that_is_zero_up_to_rounding_does_not_shrink_the_step():
+    """Regression: the perturbation was scaled by each row's own magnitude, so a row that is zero
+    up to rounding (here omega1 = 1e-17, as a rotated release velocity gives) made delta ~1e-24
+    and the derivative exactly 0 (``jaxboom aim``'s direction column). Rows below 0.1 now count
+    as 0.1."""
+
+    def final(t, derivatives):
+        s = S.replace(omega1=1e-17 + t, u=S.u + t)
+        return simulate_fast(P, s, 100.0, derivatives=derivatives).final.position
+
+    zero = jnp.asarray(0.0)
+    _, d_ind = jax.jvp(lambda t: final(t, "ind"), (zero,), (jnp.asarray(1.0),))
+    _, d_ad = jax.jvp(lambda t: final(t, "ad"), (zero,), (jnp.asarray(1.0),))
+    assert np.max(np.abs(np.asarray(d_ad))) > 1.0
+    assert _col_err(np.asarray(d_ind)[:, None], np.asarray(d_ad)[:, None])[0] < 1e-5
 
 
 def test_save_time_tangents_move_the_save_along_the_flight():

@@ -299,6 +299,15 @@ def test_sweep_of_preset_throws_in_si_units(tmp_path):
     assert np.all((table["t_land_s"] > 3) & (table["t_land_s"] < 8))
 
 
+def test_the_specs_step_limit_reaches_the_solver(tmp_path):
+    """Regression: sweeps hard-coded max_steps = 10^6; the spec's ``max_steps`` is the limit."""
+    cy1 = {"dist": "uniform", "low": 4.9, "high": 5.1}
+    spec = {"n": 4, "t1": 200.0, "chunk_size": 4, "max_steps": 5, "params": {"cy1": cy1}}
+    table = jb.sweep(spec, tmp_path / "s", progress=False)
+    assert np.all(table["status"] == jb.Status.MAX_STEPS), table["status"]
+    assert np.all(table["n_steps"] <= 5)
+
+
 def test_sweep_rejects_out_of_range_draws_before_writing(tmp_path):
     """A normal draw outside a field's range fails before the first chunk (nothing written)."""
     spec = {"n": 5000, "t1": 10.0, "chunk_size": 100, "params": {"eps": {"dist": "normal", "mean": 0.2, "std": 0.08}}}

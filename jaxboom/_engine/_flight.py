@@ -14,9 +14,9 @@ the numerical flight is a smooth function of x, so the difference quotient is it
 to O(delta) (O(delta^2) central) plus rounding, O(eps / delta): *internal numerical
 differentiation* (Bock 1981; Albersmeyer & Bock 2008). delta moves every input row by at most
 10 sqrt(eps) (forward; 1.5e-7 in float64) or 3 eps^(1/3) (central; 1.8e-5) of its magnitude
-(of 1 for a zero row). Against ``jax.jvp`` through the loop (``"ad"``, the same derivative
-computed exactly) on the paper's flight, tau 3000, 200 saves, d/d(cx0, cx1, cy1): at most 6e-7
-(forward) and 2e-9 (central) of each column's largest entry.
+(of 0.1 for a smaller row). Against ``jax.jvp`` through the loop (``"ad"``, the same derivative
+computed exactly) on the paper's flight, tau 3000, 200 saves, d/d(cx0, cx1, cy1): at most 1.2e-6
+(forward) and 1.5e-8 (central) of each column's largest entry.
 
 Why: a tangent carried by ``jax.jvp`` through the loop costs about 3 flights (the JVP of every
 product and stage combination), and its graph compiles in about 3x the time of the flight's.
@@ -35,6 +35,13 @@ How the tangents travel:
 
 Outputs without a derivative (status, step counts, the ``turned`` flag) get zero tangents;
 non-finite outputs (saves after the end of a flight, ``inf``) get zero tangents, not NaN.
+
+Limitation: the primal is the group's lead, so it is computed together with the tangents.
+``jax.jvp`` and ``jax.jacfwd`` are fine; ``jax.linearize`` (which must evaluate the primal
+without the tangents; optimistix's solvers use it) fails with "Linearization failed to produce
+known values for all output primals". Use ``derivatives="ad"`` there, or give the function a
+``custom_jvp`` whose rule multiplies a ``jax.jacfwd`` Jacobian by the tangent, as
+``jaxboom.fit(optimizer="optx-lm")`` does.
 """
 
 from __future__ import annotations
@@ -55,10 +62,13 @@ from ._loop import Config, _Metrics, solve_block
 __all__ = ["fly_rows", "DERIVATIVES"]
 
 DERIVATIVES = ("ind", "ind-central", "ad")
-# the perturbation of every input row, relative to |x| (1 for x = 0), in units of sqrt(eps)
+# the perturbation of every input row, relative to max(|x|, _FLOOR), in units of sqrt(eps)
 # (forward) or eps^(1/3) (central): chosen by the error against "ad" on the paper's flight
-# (tau 3000, 200 saves, d/d(cx0, cx1, cy1)): 6e-7 (forward) and 2e-9 (central) of each column
+# (tau 3000, 200 saves, d/d(cx0, cx1, cy1)): 1.2e-6 (forward) and 1.5e-8 (central) of each column
 _REL_FORWARD, _REL_CENTRAL = 10.0, 3.0
+# rows smaller than this are perturbed as if they were this large: a row that is zero up to
+# rounding (a velocity component of 1e-17) must not shrink the step of every other row
+_FLOOR = 0.1
 
 
 def _derivative(model, cfg: Config):
@@ -229,7 +239,7 @@ def _group(static, cfg: Config, arrs, P, Y0, dt0s, tsa, t0, t1, dPk, dY0k):
     eps = jnp.finfo(x.dtype).eps
     rel = _REL_CENTRAL * eps ** (1 / 3) if central else _REL_FORWARD * jnp.sqrt(eps)
     ax = jnp.abs(x)
-    scale = jnp.max(jnp.abs(v) / jnp.where(ax > 0, ax, 1.0)[None], axis=1)  # (k, n)
+    scale = jnp.max(jnp.abs(v) / jnp.maximum(ax, _FLOOR)[None], axis=1)  # (k, n)
     delta = jax.lax.stop_gradient(jnp.where(scale > 0, rel / jnp.where(scale > 0, scale, 1.0), 1.0))
     steps = [delta[:, None, :] * v] + ([-delta[:, None, :] * v] if central else [])
     xg = jnp.concatenate([x[None]] + [x[None] + s_ for s_ in steps], axis=0)  # (g, R, n)
