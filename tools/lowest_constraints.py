@@ -22,7 +22,7 @@ SKIP = {"numba", "llvmlite"}
 def lower_bounds() -> dict[str, str]:
     meta = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]
     reqs = list(meta["dependencies"]) + list(meta["optional-dependencies"]["plot"])
-    reqs += list(meta["optional-dependencies"]["sweep"])
+    reqs += list(meta["optional-dependencies"]["sweep"]) + list(meta["optional-dependencies"]["dask"])
     out = {}
     for r in reqs:
         m = re.match(r"^([A-Za-z0-9_.\-]+)(?:\[.*\])?>=([0-9][^,;\s]*)", r)
