@@ -248,7 +248,7 @@ def _group(static, cfg: Config, arrs, P, Y0, dt0s, tsa, t0, t1, dPk, dY0k):
     Pg, Y0g = xg[:npr], xg[npr:]
     dt0g = jnp.repeat(dt0s, g)
     tsg = jnp.repeat(tsa, g, axis=0)
-    cfg_g = cfg._replace(group=g * cfg.group, lanes=cfg.lanes * g)
+    cfg_g = cfg._replace(group=g, lanes=cfg.lanes * g)  # fly_rows is always called with group 1
     res_g = _plain(static, cfg_g, arrs, Pg, Y0g, dt0g, tsg, t0, t1)
 
     def split(a, axis):
