@@ -192,12 +192,12 @@ def _gradient(P, S, dev, repeats) -> dict:
     modes["jacobian (3 columns, ad)"] = "ad"
     fwd = jax.jit(pos)
     fns = {"forward": lambda: fwd(c0)}
+    jitted = {mode: jax.jit(jacobian(mode)) for mode in modes.values()}
     for name, mode in modes.items():
-        jitted = jax.jit(jacobian(mode))
-        fns[name] = lambda f=jitted: f(c0)
+        fns[name] = lambda f=jitted[mode]: f(c0)
     t_g = best_of(fns, repeats)
     g = {k: dict(first_s=x, steady_s=y, ratio=y / t_g["forward"][1]) for k, (x, y) in t_g.items()}
-    jac = {m: np.asarray(jax.jit(jacobian(m))(c0)) for m in modes.values()}
+    jac = {m: np.asarray(f(c0)) for m, f in jitted.items()}  # compiled by the timing above
     for m in ("ind", "ind-central"):
         scale = np.max(np.abs(jac["ad"]), axis=(1, 2))  # per coefficient, over flights and axes
         g[f"error {m} vs ad"] = float(np.max(np.max(np.abs(jac[m] - jac["ad"]), axis=(1, 2)) / scale))

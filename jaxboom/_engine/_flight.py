@@ -182,8 +182,7 @@ def _flight_jvp(static, cfg, primals, tangents):
     if cfg.derivatives == "ad" or not (_is_zero(d_arrs) and _is_zero(d_t0) and _is_zero(d_t1)):
         tang = _instantiate(tangents, primals)
         tang = (tang[0], tang[1], tang[2], jnp.zeros_like(dt0s), tang[4], tang[5], tang[6])
-        res, dres = jax.jvp(functools.partial(_plain, static, cfg), primals, tang)
-        return res, _zero_ints(res, dres)
+        return jax.jvp(functools.partial(_plain, static, cfg), primals, tang)  # float0 for int outputs
     dP = jnp.zeros_like(P) if _sz(dP) else dP
     dY0 = jnp.zeros_like(Y0) if _sz(dY0) else dY0
     res, dfl = _ind(static, cfg)(arrs, P, Y0, dt0s, tsa, t0, t1, dP, dY0)
@@ -212,13 +211,6 @@ def _flight_jvp(static, cfg, primals, tangents):
 
 
 _flight.defjvp(_flight_jvp, symbolic_zeros=True)
-
-
-def _zero_ints(res, dres):
-    """Tangents of integer/bool outputs as float0 zeros (jax.jvp through the loop gives those already)."""
-    return jax.tree_util.tree_map(
-        lambda r, d: _float0_like(r) if not jnp.issubdtype(r.dtype, jnp.inexact) else d, res, dres
-    )
 
 
 # --- internal numerical differentiation -------------------------------------------------------
