@@ -9,7 +9,9 @@ Prints two tables and writes ``benchmarks/results/blade_element.json``:
    next to the averaged and strip models of the paper's flight (batch of the same size,
    tau 1000, kencarp4 3e-5/3e-8) in the same process.
 
-Run: ``python benchmarks/blade_element.py [--batch 4096] [--n-elements 8] [--skip-quadrature]``.
+Run: ``python benchmarks/blade_element.py [--batch 4096] [--n-elements 8] [--skip-quadrature]
+[--cold-only]`` (``--cold-only``: the blade-element batch is timed on its first call, compile
+included, instead of a second one: half the run for a 4096-flight batch).
 """
 
 from __future__ import annotations
@@ -48,6 +50,11 @@ def main():
     ap.add_argument("--batch", type=int, default=4096)
     ap.add_argument("--n-elements", type=int, default=8, help="Gauss points per blade (the presets use 8)")
     ap.add_argument("--skip-quadrature", action="store_true", help="only the cost table")
+    ap.add_argument(
+        "--cold-only",
+        action="store_true",
+        help="time the first call only (compile included: ~20 s of a 4096-flight batch's ~10 min)",
+    )
     args = ap.parse_args()
     import jaxboom as jb
     from jaxboom._compat import enable_x64
@@ -64,13 +71,21 @@ def main():
         f = jb.fly(c.model, c.throw.replace(spin=spins), c.t_max, metrics=True)
         jax.block_until_ready(f.final)
         cold = time.perf_counter() - t0
-        t0 = time.perf_counter()
-        f = jb.fly(c.model, c.throw.replace(spin=spins * 1.001), c.t_max, metrics=True)
-        jax.block_until_ready(f.final)
-        wall = time.perf_counter() - t0
+        wall = cold
+        if not args.cold_only:
+            t0 = time.perf_counter()
+            f = jb.fly(c.model, c.throw.replace(spin=spins * 1.001), c.t_max, metrics=True)
+            jax.block_until_ready(f.final)
+            wall = time.perf_counter() - t0
         steps = float(np.mean(np.asarray(f.n_steps)))
         res["cost"]["blade_element"] = dict(
-            batch=B, wall_s=wall, cold_s=cold, flights_per_s=B / wall, mean_steps=steps, n_elements=args.n_elements
+            batch=B,
+            wall_s=wall,
+            cold_s=cold,
+            flights_per_s=B / wall,
+            mean_steps=steps,
+            n_elements=args.n_elements,
+            timed="first call (compile included)" if args.cold_only else "second call",
         )
         P = jb.Params.paper()
         S = jb.State.paper()
@@ -81,7 +96,8 @@ def main():
         for name, model in (("averaged", "averaged"), ("strip", jb.models.Strip(n_wings=4))):
             w, tr = _timed(lambda m=model: jb.simulate_fast(Pb, S, 1000.0, model=m, rtol=3e-5, atol=3e-8).t_end)
             res["cost"][name] = dict(batch=B, wall_s=w, flights_per_s=B / w)
-        print("\n| model | batch | wall, warm (s) | flights/s |\n|---|---:|---:|---:|")
+        head = "first call for the blade element, warm for the others" if args.cold_only else "warm"
+        print(f"\n| model | batch | wall, {head} (s) | flights/s |\n|---|---:|---:|---:|")
         for k, v in res["cost"].items():
             print(f"| {k} | {v['batch']} | {v['wall_s']:.2f} | {v['flights_per_s']:.1f} |")
         print(

@@ -6,7 +6,8 @@ sources in ``jaxboom/data/README.md``)::
     name = "..."
     [boomerang]   mass, n_blades, blade_length, chord, folding_angle, sweep, coning, pitch,
                   ac_offset, disc_area, inertia (3x3, kg m^2, optional), tip_radius (ignored)
-                  optional: twist, chord_tip, tip_mass, hand (+1 / -1), root_offset, chordwise_offset
+                  optional: twist, chord_tip, tip_mass, hand (+1 / -1), root_offset, chordwise_offset,
+                  ac_offset_along ("source" | "chord", three or more blades; see below)
     [polar]       cl, cd, cm (CSV paths relative to the case file), cl_scale, cd_scale, cm_scale,
                   interpolation ("linear" | "smooth", see :class:`jaxboom.Polar`)
     [aero]        induced_velocity ("momentum" | "source" | "none"), kx, tip_loss ("none" | "all" |
@@ -18,12 +19,15 @@ sources in ``jaxboom/data/README.md``)::
 **ac_offset, as the two source programs use it.** Both call it x_ac, and they mean two
 different things:
 
-- four or more blades (SmartBoomerangRepo, ``Boomerang_Sim.m``): each blade's aerodynamic
-  centre line sits ``ac_offset`` ahead of the blade's mass line along the chord (c/4 = 1.25 cm:
-  quarter chord ahead of mid-chord). The source builds this shift as a body-frame vector per
-  blade whose direction does not turn with the blades (``Rac(gamma i) [0, -d, 0]``); we place
-  it along each blade's chord, towards its leading edge (``docs/blade_element.md`` measures
-  the difference);
+- three or more blades (SmartBoomerangRepo, ``Boomerang_Sim.m``): the source shifts blade k
+  (k = 0..N-1, at azimuth k gamma) as a whole by the body-frame vector
+  ``x_ac(:, k+1) = Rac(gamma (k+1)) [0, -d, 0]``, d = ``ac_offset`` (c/4 = 1.25 cm), with
+  ``Rac(a) = [[cos a, sin a, 0], [-sin a, cos a, 0], [0, 0, 1]]``; we do the same, so that the
+  case file reproduces the source. For the four-wing case these vectors lie along the blades
+  (inward and outward in turn), not along the chords: they are not a quarter-chord
+  aerodynamic centre. For that, say ``ac_offset_along = "chord"`` (the aerodynamic-centre
+  line ``ac_offset`` ahead of the mass line along each chord, as the ``quad`` preset does);
+  ``docs/blade_element.md`` measures both readings;
 - two blades (Boomerand-Dynamics-and-Control-Repo, ``Boomerang_Flight_Dynamics.m``): the
   distance from the centre of mass to the elbow of the V, along its bisector; the source adds
   m x_ac^2 to I_yy and I_zz for it. The blades start at the elbow and point away from it.
@@ -70,6 +74,7 @@ _SECTIONS = {
         "hand",
         "root_offset",
         "chordwise_offset",
+        "ac_offset_along",
     },
     "polar": {"cl", "cd", "cm", "cl_scale", "cd_scale", "cm_scale", "interpolation"},
     "aero": {"induced_velocity", "kx", "tip_loss", "pitching_moment", "n_elements", "quadrature"},
@@ -133,6 +138,7 @@ _RULES = {
         "hand": ("choice", (1, -1)),
         "root_offset": _ANY,
         "chordwise_offset": _ANY,
+        "ac_offset_along": ("choice", ("source", "chord")),
     },
     "polar": {
         "cl": ("str",),
@@ -340,6 +346,9 @@ def _make_boomerang(bm: dict, polar: Polar, v: dict) -> Boomerang:
     if "root_offset" in bm:
         root_off = float(bm["root_offset"])
     fold = v["folding_angle"]
+    offset = None
+    if n == 2 and "ac_offset_along" in bm:
+        raise ValueError("[boomerang] ac_offset_along applies to three or more blades (two: the V's elbow distance)")
     if n == 2:  # a V: bisector along -x, the elbow at +root_offset
         azimuth = 180.0 + jnp.array([-0.5, 0.5]) * fold
         root = jnp.stack([jnp.array([1.0, 0.0, 0.0]) * root_off] * 2)
@@ -347,6 +356,12 @@ def _make_boomerang(bm: dict, polar: Polar, v: dict) -> Boomerang:
         azimuth = jnp.arange(n) * fold
         az = jnp.radians(azimuth)
         root = root_off * jnp.stack([jnp.cos(az), jnp.sin(az), jnp.zeros(n)], -1)
+        if "chordwise_offset" not in bm and bm.get("ac_offset_along", "source") == "source":
+            # the source's x_ac(:, k + 1) = Rac(gamma (k + 1)) [0, -d, 0] for blade k, in body
+            # axes (Rac(a) = [[cos a, sin a, 0], [-sin a, cos a, 0], [0, 0, 1]])
+            a = jnp.radians((jnp.arange(n) + 1) * fold)
+            offset = ac * jnp.stack([-jnp.sin(a), -jnp.cos(a), jnp.zeros(n)], -1)
+            chordwise = 0.0
     polar = polar.scaled(cl=v["cl_scale"], cd=v["cd_scale"], cm=v["cm_scale"])
     return Boomerang.from_blades(
         n_blades=n,
@@ -361,6 +376,7 @@ def _make_boomerang(bm: dict, polar: Polar, v: dict) -> Boomerang:
         pitch=v["pitch"],
         twist=v["twist"],
         ac_offset=chordwise,
+        offset=offset,
         tip_mass=v["tip_mass"],
         inertia=bm.get("inertia"),
         polar=polar,

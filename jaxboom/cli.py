@@ -398,6 +398,11 @@ def _throw_case(args: argparse.Namespace) -> int:
     write_csv(flight, out / "trajectory.csv")
     summary = dict(case=case.name, file=str(case.path), inflow=case.model.inflow, throw=throw._asdict(), **s)
     summary["throw"] = {k: float(v) for k, v in summary["throw"].items()}
+    if s["status"] == "FAILED" and case.model.inflow == "source":
+        summary["note"] = (
+            "the source's inflow sign (a positive feedback) has inflow roots on both sides of zero here,"
+            " at hover speed: its model is not defined beyond this point (docs/blade_element.md)"
+        )
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     title = (
         f"{case.name}: {throw.speed:g} m/s, {throw.spin:g} rev/s, layover {throw.layover:g} deg"
@@ -406,6 +411,8 @@ def _throw_case(args: argparse.Namespace) -> int:
     _draw(plot_body_flights, {case.name: flight}, title=title, path=out / "throw.png")
     print(title)
     print(f"  {flight.messages()} after {s['t_end_s']:.2f} s; end point {s['land_m']:.2f} m from the thrower")
+    if summary.get("note"):
+        print(f"  {summary['note']}")
     print(f"  farthest {s['far_m']:.2f} m at {s['t_far_s']:.2f} s; top height {s['top_m']:.2f} m")
     print(f"  closest return after the far point: {s['closest_m']:.2f} m at {s['t_closest_s']:.2f} s")
     if np.isfinite(s["catch_m"]):

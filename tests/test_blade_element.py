@@ -195,6 +195,31 @@ def test_source_inflow_sign_adds_energy(cross):
     assert float(jnp.max(P_none)) <= 0.0
 
 
+def test_both_inflow_conventions_raise_the_lift_at_the_front_of_the_disc(cross):
+    """The fore-aft variation (kx) of both conventions: most upward inflow at the front.
+
+    Regression: the source's cos(lambda + psi_k) was read with lambda = +az(v_b), a pattern
+    mirrored about the velocity (its extra lift sat 120 degrees from the front here) that
+    landed the four-wing case 7 m short; the source's lambda is -az(v_b) (its rotation from
+    body axes to the velocity-aligned frame). The two conventions then differ by the sign of
+    the mean only, and the variation's moment tips the disc's front up in both.
+    """
+    az = math.radians(60.0)  # velocity off the body x axis, so that the two readings differ
+    u = np.array([math.cos(az), math.sin(az), 0.0])
+    vb = tuple(jnp.asarray(x) for x in 25.0 * np.array([math.cos(az), math.sin(az), -0.04]))
+    w = (jnp.asarray(0.0), jnp.asarray(0.0), jnp.asarray(60.0))
+    tip_up = np.cross(u, [0.0, 0.0, 1.0])  # a moment about this axis lifts the front of the disc
+    dM = {}
+    for inflow in ("momentum", "source"):
+        M0, M1 = (
+            np.array(BladeElement(cross, inflow=inflow, kx=kx, pitching_moment=False).loads(vb, w)[1])
+            for kx in (0.0, 1.5)
+        )
+        dM[inflow] = (M1 - M0) @ tip_up
+    assert dM["momentum"] > 0.05 and dM["source"] > 0.05  # N m (measured 0.088 and 0.106)
+    assert 0.5 < dM["source"] / dM["momentum"] < 2.0  # same variation; the source's mean v is larger
+
+
 # -- rigid body -------------------------------------------------------------------------------
 
 
@@ -374,6 +399,39 @@ def test_case_file_and_load_case_choose_the_polar_interpolation(tmp_path):
     only_cl.write_text(src.replace('cd = "', '# cd = "').replace('cm = "', '# cm = "'))
     with pytest.raises(ValueError, match="all three tables"):
         jb.load_case(only_cl)
+
+
+def test_case_file_ac_offset_is_the_sources_vectors_unless_along_the_chord(tmp_path):
+    """Three or more blades: ``ac_offset`` is the source's x_ac(:, k+1) = Rac(gamma (k+1)) [0, -d, 0].
+
+    Regression: it was placed along each chord instead, which (with the inflow azimuth) landed
+    the four-wing case 7 m short; ``ac_offset_along = "chord"`` keeps that reading for our own
+    designs (the ``quad``).
+    """
+    b = jb.load_case("smartboomerang_4w").model.boomerang
+    d = 0.0125
+    np.testing.assert_allclose(np.asarray(b.offset), [[-d, 0, 0], [0, d, 0], [d, 0, 0], [0, -d, 0]], atol=1e-15)
+    np.testing.assert_array_equal(np.asarray(b.ac_offset), 0.0)
+    q = jb.load_case("quad").model.boomerang
+    np.testing.assert_array_equal(np.asarray(q.offset), 0.0)
+    np.testing.assert_allclose(np.asarray(q.ac_offset), 0.011)
+    src = (jb._polar.DATA / "cases" / "smartboomerang_4w.toml").read_text()
+    src = src.replace('"../polars/', f'"{(jb._polar.DATA / "polars").as_posix()}/')
+    along = tmp_path / "along.toml"
+    along.write_text(src.replace("disc_area =", 'ac_offset_along = "chord"\ndisc_area ='))
+    c = jb.load_case(along).model.boomerang
+    np.testing.assert_array_equal(np.asarray(c.offset), 0.0)
+    np.testing.assert_allclose(np.asarray(c.ac_offset), d)
+    bad = tmp_path / "bad.toml"
+    bad.write_text(src.replace("disc_area =", 'ac_offset_along = "span"\ndisc_area ='))
+    with pytest.raises(ValueError, match="ac_offset_along"):
+        jb.load_case(bad)
+    two = (jb._polar.DATA / "cases" / "azuma_2w.toml").read_text()
+    two = two.replace('"../polars/', f'"{(jb._polar.DATA / "polars").as_posix()}/')
+    v = tmp_path / "v.toml"
+    v.write_text(two.replace("disc_area =", 'ac_offset_along = "chord"\ndisc_area ='))
+    with pytest.raises(ValueError, match="three or more blades"):
+        jb.load_case(v)
 
 
 @pytest.mark.parametrize("name", ["vee", "quad"])

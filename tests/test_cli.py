@@ -180,9 +180,17 @@ def test_throw_case_writes_the_trajectory_table(tmp_path):
     horiz = np.hypot(a[:, 1], a[:, 2])
     assert 10.0 < horiz.max() < 15.0  # a loop of about a dozen metres
     assert a[:, 2].max() > 8.0  # it turns left, towards +y
-    assert horiz[-1] < horiz.max() - 4.0  # and comes back towards the thrower
+    # and comes back past the thrower, skimming the ground, by the source's 2.85 s (regression:
+    # the source's inflow azimuth read with the wrong sign, and its x_ac vectors along the
+    # chords, landed it 7 m short after 2.0 s)
+    k = int(np.searchsorted(a[:, 0], 2.85))
+    assert horiz[k] < 1.0 and a[k, 3] > 0.3  # (0.1 m from the thrower, 0.8 m up)
+    assert a[60:k, 3].min() < 0.5  # the skim (0.11 m at 2.4 s)
     s = json.loads((out / "summary.json").read_text())
-    assert s["inflow"] == "source" and s["status"] == "GROUND"
+    # later the source's positive-feedback inflow has roots on both sides of 0 (at hover
+    # speed): the flight ends there, with a note, instead of grinding through collapsing steps
+    assert s["inflow"] == "source" and s["status"] == "FAILED" and 3.0 < s["t_end_s"] < 6.0
+    assert "roots" in s["note"] and "roots" in buf.getvalue()
     assert (out / "throw.png").stat().st_size > 10_000
 
 

@@ -15,6 +15,8 @@ import equinox as eqx
 import jax.numpy as jnp
 import numpy as np
 
+SOURCE_T = 2.85  # s, the source's run (Boomerang_Sim.m)
+
 
 def main():
     import jaxboom as jb
@@ -53,14 +55,9 @@ def main():
         "tip loss on the whole load": (opts(tip_loss="all"), case.throw),
         "no coning": (with_boom(coning=jnp.zeros(4)), case.throw),
         "no pitching moment": (opts(pitching_moment=False), case.throw),
-        "no aerodynamic-centre offset": (with_boom(ac_offset=jnp.zeros(4)), case.throw),
-        "ac offset as the source's literal x_ac vectors": (
-            with_boom(
-                ac_offset=jnp.zeros(4),
-                offset=jnp.asarray(
-                    [[-0.0125 * np.sin(np.pi / 2 * i), -0.0125 * np.cos(np.pi / 2 * i), 0.0] for i in range(1, 5)]
-                ),
-            ),
+        "no aerodynamic-centre offset": (with_boom(offset=jnp.zeros((4, 3)), ac_offset=jnp.zeros(4)), case.throw),
+        "ac line c/4 ahead of the mass line along each chord (not the source's vectors)": (
+            with_boom(offset=jnp.zeros((4, 3)), ac_offset=jnp.full(4, 0.0125)),
             case.throw,
         ),
         "inertia ratio C/A = 2.5 (A lowered)": (
@@ -76,20 +73,31 @@ def main():
             t0 = time.time()
             f = jb.fly(model, throw, case.t_max, ts=ts, rtol=1e-7, atol=1e-7)
             s = jb.summarize(f)
+            # where it is at the end of the source's own run (Boomerang_Sim.m: 2.85 s)
+            P = np.asarray(f.state.position)
+            k = int(round(SOURCE_T * 100))
+            s["at_source_end_m"] = float(np.hypot(*P[k, :2])) if s["t_end_s"] >= SOURCE_T else float("nan")
+            z = P[30 : k + 1, 2]  # from 0.3 s (after the release's first dip) to 2.85 s
+            s["low_before_source_end_m"] = float(np.min(z[np.isfinite(z)]))
             rows[name] = s
             print(
-                f"{name}: {s['t_end_s']:.2f} s, far {s['far_m']:.1f} m, closest {s['closest_m']:.1f} m, "
-                f"land {s['land_m']:.1f} m ({time.time() - t0:.0f} s)",
+                f"{name}: {s['t_end_s']:.2f} s ({s['status']}), far {s['far_m']:.1f} m, "
+                f"closest {s['closest_m']:.1f} m, "
+                f"at {SOURCE_T} s {s['at_source_end_m']:.1f} m, ends {s['land_m']:.1f} m ({time.time() - t0:.0f} s)",
                 flush=True,
             )
     out = Path(__file__).resolve().parents[1] / "docs" / "ingredients.json"
     out.write_text(json.dumps(rows, indent=2) + "\n")
-    print("\n| change from the case file | flight (s) | farthest (m) | top (m) | closest return (m) | lands at (m) |")
-    print("|---|---:|---:|---:|---:|---:|")
+    print(
+        "\n| change from the case file | flight (s) | how it ends | farthest (m) | top (m) |"
+        " lowest after 0.3 s (m) | closest return (m) | from the thrower at 2.85 s (m) | ends at (m) |"
+    )
+    print("|---|---:|---|---:|---:|---:|---:|---:|---:|")
     for name, s in rows.items():
+        at = "(landed)" if s["at_source_end_m"] != s["at_source_end_m"] else f"{s['at_source_end_m']:.1f}"
         print(
-            f"| {name} | {s['t_end_s']:.2f} | {s['far_m']:.1f} | {s['top_m']:.1f} | {s['closest_m']:.1f} |"
-            f" {s['land_m']:.1f} |"
+            f"| {name} | {s['t_end_s']:.2f} | {s['status']} | {s['far_m']:.1f} | {s['top_m']:.1f} |"
+            f" {s['low_before_source_end_m']:.1f} | {s['closest_m']:.1f} | {at} | {s['land_m']:.1f} |"
         )
 
 

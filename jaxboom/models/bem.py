@@ -25,8 +25,16 @@ summed over its blade elements (:meth:`Boomerang.elements`), in body axes:
      g = (p . w_hat) / length the element's fore-and-aft position (w_hat the in-plane air flow
      direction: the inflow is largest at the rear of the disc);
    - ``"source"``: the convention of SmartBoomerangRepo, v_i = +v (1 + kx (r / length)
-     cos(lambda + psi_k)), lambda the azimuth of v_b in the disc plane, psi_k the blade's: the
-     velocity is added along the thrust, which raises the lift. A reproduction option only;
+     cos(lambda + psi_k)), psi_k the blade's azimuth and lambda the angle of the source's
+     rotation Tn from body axes to its non-spinning frame, whose x axis is the in-plane
+     velocity: lambda = -az(v_b), so the factor is cos(psi_k - az(v_b)), largest at the front
+     of the disc. The velocity is added along the thrust, which raises the lift: this differs
+     from ``"momentum"`` (v_i = -v (1 + kx g), g = -r / length at the front: there too the
+     inflow is most upward at the front) by the sign of the mean only. Reading lambda as
+     +az(v_b) instead (a pattern mirrored about the velocity) lands the four-wing case 7-10 m
+     from the thrower instead of back past it. A reproduction option only; the source's
+     equation has roots on both sides of 0 at hover speeds, where v is NaN (see
+     :meth:`_solve_inflow`), so that a flight ends (``Status.FAILED``);
    - ``"none"``.
 4. **Tip loss** (``tip_loss``): Prandtl's F = (2 / pi) arccos(exp(-f)), f = (N / 2) (1 - x) /
    (x |alpha|), x = r / length, on the whole element load (``"all"``), on its chordwise
@@ -49,6 +57,8 @@ from .._boomerang import Boomerang
 from .._checks import check_field
 
 __all__ = ["BladeElement", "INFLOWS", "TIP_LOSSES"]
+
+_SOURCE_MAX_ITERATIONS = 60  # the source-sign inflow's safeguarded continuation (see _solve_inflow)
 
 INFLOWS = ("momentum", "source", "none")
 TIP_LOSSES = ("none", "all", "in_plane")
@@ -142,9 +152,11 @@ class BladeElement(eqx.Module):
                 gfa = -(p[0] * vx + p[1] * vy) / vxy / b.length[:, None]
                 vi = -ex(v) * (1 + self.kx * gfa)
             else:
+                # cos(lambda + psi_k) with the source's lambda = -(azimuth of v_b): the angle
+                # of its rotation from body axes to the velocity-aligned frame (see above)
                 cl_, sl_ = vx / vxy, vy / vxy
                 cpsi, spsi = el.blade_dir[:, None, 0], el.blade_dir[:, None, 1]
-                vi = ex(v) * (1 + self.kx * el.x * (cl_ * cpsi - sl_ * spsi))
+                vi = ex(v) * (1 + self.kx * el.x * (cl_ * cpsi + sl_ * spsi))
             air[2] = air[2] + vi
         c = [el.chord_dir[..., i] for i in range(3)]
         nrm = [el.normal[..., i] for i in range(3)]
@@ -185,6 +197,12 @@ class BladeElement(eqx.Module):
         iterates), ``inflow_iterations`` in all. The loads returned are those at the last
         iterate: no value is carried over from an earlier evaluation or step.
 
+        With ``inflow="source"`` (positive feedback: T rises with v) the steps are kept in a
+        bracket [lo, hi] with G(lo) < 0 < G(hi) (bisection when a step leaves it) and continue
+        until the step is below 1e-10 (1 + |v|), at most 60; where G also changes sign between
+        0 and -v (roots on both sides of 0, at hover speeds) the inflow is undefined and v is
+        NaN.
+
         Derivatives (``jax.lax.custom_root``): the iterations are not differentiated. The
         tangent of the root is the implicit function theorem's, dv = -(dG/dv)^-1 (dG/dp) dp at
         the solution, G's partial derivatives by AD (G is elementwise in v, so dG/dv is the
@@ -210,30 +228,74 @@ class BladeElement(eqx.Module):
         def residual(v):
             return momentum(v)[0] - loads(v)[0][2]
 
+        def newton(v, T, slope, lo, hi):
+            """One bracketed Newton/secant step at v (thrust T(v), dT/dv estimate ``slope``)."""
+            mom, D = momentum(v)
+            G = mom - T
+            lo = jnp.where(G < 0, v, lo)
+            hi = jnp.where(G < 0, hi, v)
+            dG = rs * (D + v * (v - Vn) / D) - slope
+            dG = jnp.where(dG > floor, dG, floor)
+            step = v - G / dG
+            if self.inflow != "source":  # monotone G (dT/dv < 0): plain steps converge (measured)
+                return jnp.clip(step, -vmax, vmax), lo, hi
+            return jnp.where((step > lo) & (step < hi), step, 0.5 * (lo + hi)), lo, hi
+
+        def secant(v, v_prev, T_prev, slope):
+            T = loads(v)[0][2]
+            dv = v - v_prev
+            ok = jnp.abs(dv) > 1e-12 * (1 + jnp.abs(v))
+            return T, jnp.where(ok, (T - T_prev) / jnp.where(ok, dv, 1.0), slope)
+
         def iterate(_, v):
+            # With the source's sign, a bracket [lo, hi] with G(lo) < 0 < G(hi) (G -> -inf /
+            # +inf at -vmax / +vmax: the momentum term grows as v |v|, the thrust is bounded),
+            # narrowed by the sign of G at every iterate; a step that leaves it is replaced by
+            # the bisection, so that the iteration cannot cycle. (With momentum theory the
+            # plain steps, clipped to +-vmax, converge faster: a bisection after one overshoot
+            # left a residual of 0.3 in 5 steps on one of 64 random states.)
             (F, _), (dF, _) = jax.jvp(loads, (v,), (jnp.ones_like(v),))
-            slope = dF[2]
+            T, slope = F[2], dF[2]
+            lo, hi = -vmax, vmax
             v_prev = v
-            for k in range(self.inflow_iterations):
-                if k:
-                    F_new, _ = loads(v)
-                    dv = v - v_prev
-                    ok = jnp.abs(dv) > 1e-12 * (1 + jnp.abs(v))
-                    slope = jnp.where(ok, (F_new[2] - F[2]) / jnp.where(ok, dv, 1.0), slope)
-                    F = F_new
-                mom, D = momentum(v)
-                G = mom - F[2]
-                dG = rs * (D + v * (v - Vn) / D) - slope
-                dG = jnp.where(dG > floor, dG, floor)
+            v, lo, hi = newton(v, T, slope, lo, hi)
+            for _k in range(self.inflow_iterations - 1):
+                T, slope = secant(v, v_prev, T, slope)
                 v_prev = v
-                v = jnp.clip(v - G / dG, -vmax, vmax)
-            return v
+                v, lo, hi = newton(v, T, slope, lo, hi)
+            if self.inflow != "source":
+                return v
+
+            # The source's sign: positive feedback, dT/dv > 0, and at hover speeds (~3 m/s)
+            # G can fall before it rises (measured on the four-wing case: G'(0) < 0), where
+            # five steps left residuals of 1e-1 and the step size of the flight collapsed.
+            # Continue (bisection-safeguarded) until the step is below 1e-10 (1 + |v|).
+            def more(c):
+                v, v_prev, *_, k = c
+                return (k < _SOURCE_MAX_ITERATIONS) & jnp.any(jnp.abs(v - v_prev) > 1e-10 * (1 + jnp.abs(v)))
+
+            def once(c):
+                v, v_prev, T, slope, lo, hi, k = c
+                T, slope = secant(v, v_prev, T, slope)
+                v_new, lo, hi = newton(v, T, slope, lo, hi)
+                return v_new, v, T, slope, lo, hi, k + 1
+
+            c = jax.lax.while_loop(more, once, (v, v_prev, T, slope, lo, hi, 0))
+            return c[0]
 
         def tangent_solve(g, y):  # G is elementwise in v: its Jacobian is diagonal
             d = g(jnp.ones_like(y))
             return y / jnp.where(d > floor, d, floor)
 
         v = jax.lax.custom_root(residual, jnp.zeros_like(Vd2), iterate, tangent_solve)
+        if self.inflow == "source":
+            # With the source's sign the equation can have roots on both sides of 0 (at hover
+            # speeds, where T(0) ~ 0); the solve then jumps between them from one evaluation
+            # to the next, and a flight's step size collapses (measured on the four-wing case
+            # after 3.47 s). A root between 0 and -v as well makes the inflow undefined: NaN,
+            # so that a flight ends there (Status.FAILED) instead of grinding.
+            other = jax.lax.stop_gradient(residual(-jax.lax.stop_gradient(v)))
+            v = jnp.where(other * jax.lax.stop_gradient(v) > 0, jnp.nan, v)
         F, M = loads(v)
         return v, F, M
 
