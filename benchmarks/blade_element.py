@@ -53,7 +53,7 @@ def main():
     ap.add_argument(
         "--cold-only",
         action="store_true",
-        help="time the first call only (compile included: ~20 s of a 4096-flight batch's ~10 min)",
+        help="time the first call only (compile included; about 19 s more than a second call)",
     )
     args = ap.parse_args()
     import jaxboom as jb

@@ -2470,15 +2470,22 @@ CASE_BAD = {  # kind -> [(section.key, bad value)]: the message must name the fi
         ("aero.induced_velocity", "bogus"),
         ("aero.tip_loss", "bogus"),
         ("aero.quadrature", "simpson"),
+        ("boomerang.ac_offset_along", "span"),
     ],
     "values that only their neighbours make wrong": [
         ("boomerang.tip_mass", 1.0),
         ("boomerang.inertia", [[1.0, 0, 0], [0, 1.0, 0], [0, 0, -1.0]]),
         ("boomerang.inertia", [[1.0, 0.5, 0], [0, 1.0, 0], [0, 0, 2.0]]),
         ("throw.disc_angle", 89.0),
+        ("boomerang.ac_offset_along", "chord"),  # a V (the fuzz base case): no such choice
     ],
 }
-_CASE_NAME = {"boomerang.tip_mass": "tip", "boomerang.inertia": "inertia", "throw.disc_angle": "disc_angle"}
+_CASE_NAME = {
+    "boomerang.tip_mass": "tip",
+    "boomerang.inertia": "inertia",
+    "throw.disc_angle": "disc_angle",
+    "boomerang.ac_offset_along": "three or more blades",
+}
 
 for _kind, _cases in CASE_BAD.items():
 
