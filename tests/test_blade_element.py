@@ -184,14 +184,27 @@ def test_source_inflow_sign_adds_energy(cross):
     none = BladeElement(cross, inflow="none", pitching_moment=False, kx=0.0)
     vb, w = _random_states(512)
     vb = vb.at[:, 2].mul(0.2)
-    P_src = m.power(tuple(vb.T), tuple(w.T))
+    P_src = np.asarray(m.power(tuple(vb.T), tuple(w.T)))
     P_none = none.power(tuple(vb.T), tuple(w.T))
-    assert np.all(np.isfinite(np.asarray(P_src)))  # the runaway of the positive feedback is bounded
     F, _, v = m.loads(tuple(vb.T), tuple(w.T))
+    # NaN only where the source's equation has roots on both sides of 0 (its inflow is then
+    # undefined): check each such state's residual changes sign more than once
+    bad = ~np.isfinite(P_src)
+    assert bad.mean() < 0.05 and np.all(np.isfinite(P_src[~bad]))
+    if bad.any():
+        grid = jnp.linspace(-8.0, 8.0, 801)[:, None]
+        vbb, wb = vb[bad], w[bad]
+        el = cross.elements(m.n_elements, m.quadrature)
+        T = m._element_loads(el, tuple(jnp.broadcast_to(a, (801, a.size)) for a in vbb.T), tuple(wb.T), grid)[0][2]
+        D = jnp.sqrt(vbb[:, 0] ** 2 + vbb[:, 1] ** 2 + (-vbb[:, 2] - grid) ** 2)
+        G = np.asarray(2 * m.rho * cross.disc_area * grid * D - T)
+        changes = np.sum(np.diff(np.sign(G), axis=0) != 0, axis=0)
+        assert np.all(changes >= 3), changes
+    v, F = np.asarray(v)[~bad], np.asarray(F[2])[~bad]
     # the induced velocity's own power is v_i . dF summed: +v T with the source's sign (>= 0),
     # -v T with momentum theory (<= 0): the source's inflow feeds energy in
-    assert float(jnp.mean(v * F[2] > 0)) > 0.95
-    assert float(jnp.max(P_src)) > 0.0  # and in some states the aerodynamics then do net positive work
+    assert float(np.mean(v * F > 0)) > 0.95
+    assert float(np.max(P_src[~bad])) > 0.0  # and in some states the aerodynamics then do net positive work
     assert float(jnp.max(P_none)) <= 0.0
 
 
