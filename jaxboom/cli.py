@@ -400,8 +400,9 @@ def _throw_case(args: argparse.Namespace) -> int:
     summary["throw"] = {k: float(v) for k, v in summary["throw"].items()}
     if s["status"] == "FAILED" and case.model.inflow == "source":
         summary["note"] = (
-            "the source's inflow sign (a positive feedback) has inflow roots on both sides of zero here,"
-            " at hover speed: its model is not defined beyond this point (docs/blade_element.md)"
+            "with the source's inflow sign (a positive feedback) this is where, at hover speed, its inflow"
+            " equation has roots on both sides of zero and the model returns NaN: it is not defined"
+            " beyond this point (docs/blade_element.md)"
         )
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     title = (
