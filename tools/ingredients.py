@@ -8,6 +8,7 @@ markdown table on stdout. Run: ``python tools/ingredients.py`` (about 3 minutes 
 from __future__ import annotations
 
 import json
+import math
 import time
 from pathlib import Path
 
@@ -94,7 +95,7 @@ def main():
     )
     print("|---|---:|---|---:|---:|---:|---:|---:|---:|")
     for name, s in rows.items():
-        at = "(landed)" if s["at_source_end_m"] != s["at_source_end_m"] else f"{s['at_source_end_m']:.1f}"
+        at = "(landed)" if math.isnan(s["at_source_end_m"]) else f"{s['at_source_end_m']:.1f}"
         print(
             f"| {name} | {s['t_end_s']:.2f} | {s['status']} | {s['far_m']:.1f} | {s['top_m']:.1f} |"
             f" {s['low_before_source_end_m']:.1f} | {s['closest_m']:.1f} | {at} | {s['land_m']:.1f} |"
