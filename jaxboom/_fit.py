@@ -301,6 +301,19 @@ def _run_adam(problem, z0, data, max_iter, gtol, ftol, learning_rate=0.05):
     return z, k, hist, done & _finite(z), None, None
 
 
+def _damping(lam, nu, hold, better, rho):
+    """Nielsen's update of the Levenberg-Marquardt damping (H. B. Nielsen, "Damping parameter in
+    Marquardt's method", IMM-REP-1999-05): after an accepted step of gain ratio rho (actual over
+    predicted decrease) lam *= max(1/3, 1 - (2 rho - 1)^3) and nu = 2; after a rejected one
+    lam *= nu and nu doubles, so a run of rejections raises lam as 2, 8, 64, 1024, ... (not a
+    fixed factor per rejection). ``hold``: keep both (the first evaluation, a stopped dataset)."""
+    rho = jnp.where(jnp.isfinite(rho), rho, 0.0)
+    up = lam * jnp.maximum(1.0 / 3.0, 1.0 - (2.0 * jnp.clip(rho, 0.0, 1.0) - 1.0) ** 3)
+    lam_new = jnp.where(better, up, lam * nu)
+    nu_new = jnp.where(better, 2.0, 2.0 * nu)
+    return jnp.where(hold, lam, lam_new), jnp.where(hold, nu, nu_new)
+
+
 def _run_lm(problem, z0, data, max_iter, gtol, ftol):
     """Levenberg-Marquardt with Marquardt scaling; steps that raise the loss are rejected.
 
@@ -327,7 +340,7 @@ def _run_lm(problem, z0, data, max_iter, gtol, ftol):
         better = _finite(r_try) & _finite(jac_try) & (f_new < f_old)
         pick = lambda a, b: jnp.where(better, a, b)
         z, r, jac = pick(c["z_try"], c["z"]), pick(r_try, c["r"]), pick(jac_try, c["jac"])
-        lam = jnp.where(c["first"], c["lam"], jnp.where(better, c["lam"] / 3.0, c["lam"] * 4.0))
+        lam, nu = _damping(c["lam"], c["nu"], c["first"], better, (f_old - f_new) / c["pred"])
         f_now = jnp.where(better, f_new, f_old)
         jtj = jac.T @ jac
         g = jac.T @ r
@@ -347,6 +360,8 @@ def _run_lm(problem, z0, data, max_iter, gtol, ftol):
             r=r,
             jac=jac,
             lam=lam,
+            nu=nu,
+            pred=jnp.maximum(pred, jnp.finfo(dt).tiny),
             k=c["k"] + 1,
             hist=c["hist"].at[c["k"]].set(f_now),
             done=done,
@@ -360,6 +375,8 @@ def _run_lm(problem, z0, data, max_iter, gtol, ftol):
         r=jnp.zeros(n, dt),
         jac=jnp.zeros((n, p), dt),
         lam=jnp.asarray(1e-3, dt),
+        nu=jnp.asarray(2.0, dt),
+        pred=jnp.asarray(1.0, dt),
         k=0,
         hist=jnp.full((max_iter,), jnp.nan, dtype=dt),
         done=jnp.array(False),
@@ -429,7 +446,7 @@ def _run_lm_lanes(problem, z0, data, max_iter, gtol, ftol):
         z = jnp.where(better[:, None], c["z_try"], c["z"])
         r = jnp.where(better[:, None], r_try, c["r"])
         jac = jnp.where(better[:, None, None], jac_try, c["jac"])
-        lam = jnp.where(c["first"] | ~live, c["lam"], jnp.where(better, c["lam"] / 3.0, c["lam"] * 4.0))
+        lam, nu = _damping(c["lam"], c["nu"], c["first"] | ~live, better, (f_old - f_new) / c["pred"])
         f_now = jnp.where(better, f_new, f_old)
         jtj = jnp.einsum("bni,bnj->bij", jac, jac)
         g = jnp.einsum("bni,bn->bi", jac, r)
@@ -455,6 +472,8 @@ def _run_lm_lanes(problem, z0, data, max_iter, gtol, ftol):
             r=r,
             jac=jac,
             lam=lam,
+            nu=nu,
+            pred=jnp.maximum(pred, jnp.finfo(dt).tiny),
             k=c["k"] + 1,
             kb=c["kb"] + live,
             hist=hist,
@@ -469,6 +488,8 @@ def _run_lm_lanes(problem, z0, data, max_iter, gtol, ftol):
         r=jnp.zeros((B, n), dt),
         jac=jnp.zeros((B, n, p), dt),
         lam=jnp.full((B,), 1e-3, dt),
+        nu=jnp.full((B,), 2.0, dt),
+        pred=jnp.ones((B,), dt),
         k=0,
         kb=jnp.zeros((B,), jnp.int32),
         hist=jnp.full((B, max_iter), jnp.nan, dtype=dt),

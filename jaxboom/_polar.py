@@ -78,6 +78,27 @@ def _check_periodic(name: str, alpha: np.ndarray, value: np.ndarray) -> None:
         raise ValueError(f"Polar.{name}: interpolation='smooth' needs at least 3 table points")
 
 
+def _interval(x, a):
+    """The index i in [0, len(x) - 2] of the table interval [x_i, x_i+1) that holds each ``a``
+    (the end intervals take what lies beyond them), by comparing ``a`` with every interior node.
+
+    The same index as ``jnp.searchsorted(x, a, side="right") - 1``, clipped; but no loop: the
+    default search is a ``log2(len(x))``-step loop per call, and a blade-element flight calls it
+    three times per inflow iteration per stage. For tables of a few dozen to a few hundred points
+    the comparisons are cheaper to run and much cheaper to compile.
+    """
+    a = jnp.asarray(a)
+    return jnp.sum(a[..., None] >= x[1:-1], axis=-1, dtype=jnp.int32)
+
+
+def _linear_interp(a, x, y):
+    """``jnp.interp(a, x, y)`` (piecewise linear, constant beyond the ends) on :func:`_interval`."""
+    i = _interval(x, a)
+    x0, x1, y0 = x[i], x[i + 1], y[i]
+    t = jnp.clip((a - x0) / (x1 - x0), 0.0, 1.0)
+    return y0 + t * (y[i + 1] - y0)
+
+
 def _smooth_interp(a, x, y):
     """C2 periodic quintic Hermite interpolation of the table (x, y) at a (see the module docstring).
 
@@ -92,7 +113,7 @@ def _smooth_interp(a, x, y):
     hr, dr = jnp.concatenate([h, h[:1]]), jnp.concatenate([d, d[:1]])
     m1 = (hr * dl + hl * dr) / (hl + hr)
     m2 = 2.0 * (dr - dl) / (hl + hr)
-    i = jnp.clip(jnp.searchsorted(x, a, side="right") - 1, 0, x.shape[0] - 2)
+    i = _interval(x, a)
     hi = h[i]
     t = (a - x[i]) / hi
     t2 = t * t
@@ -252,7 +273,7 @@ class Polar(eqx.Module):
         Returns:
             tuple: three arrays of the shape of ``alpha``.
         """
-        interp = jnp.interp if self.interpolation == "linear" else _smooth_interp
+        interp = _linear_interp if self.interpolation == "linear" else _smooth_interp
         return (
             interp(alpha, self.alpha_cl, self.cl),
             interp(alpha, self.alpha_cd, self.cd),

@@ -88,6 +88,24 @@ def _polar_derivatives(polar, a):
     return jax.vmap(g)(a.reshape(-1)) if a.ndim == 1 else jax.vmap(jax.vmap(g))(a)
 
 
+def test_loop_free_polar_lookup_is_jnp_interp():
+    """The polar's table lookup (comparisons with every node, no search loop) gives jnp.interp's
+    values (to rounding) and slopes: at random angles, at every table point, and beyond the ends."""
+    from jaxboom._polar import _interval, _linear_interp
+
+    p = jb.naca0012()
+    for x, y in ((p.alpha_cl, p.cl), (p.alpha_cd, p.cd), (p.alpha_cm, p.cm)):
+        a = jnp.concatenate([jnp.asarray(RNG.uniform(-math.pi, math.pi, 200)), x, jnp.array([-4.0, 4.0])])
+        np.testing.assert_allclose(_linear_interp(a, x, y), jnp.interp(a, x, y), rtol=1e-13, atol=1e-15)
+        i = jnp.clip(jnp.searchsorted(x, a, side="right") - 1, 0, x.shape[0] - 2)
+        np.testing.assert_array_equal(_interval(x, a), i)
+        inside = a[:200]  # away from the nodes, where the slope is one-sided
+        d_ours = jax.vmap(jax.grad(lambda s, x=x, y=y: _linear_interp(s, x, y)))(inside)
+        d_jnp = jax.vmap(jax.grad(lambda s, x=x, y=y: jnp.interp(s, x, y)))(inside)
+        np.testing.assert_allclose(d_ours, d_jnp, rtol=1e-12, atol=1e-12)
+    np.testing.assert_array_equal(_interval(p.alpha_cd, jnp.zeros((2, 3))).shape, (2, 3))
+
+
 def test_smooth_polar_is_c2_periodic_and_through_the_table():
     lin, smo = jb.naca0012(), jb.naca0012(interpolation="smooth")
     assert jb.naca0012().scaled(cl=1.1).interpolation == "linear"

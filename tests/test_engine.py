@@ -87,6 +87,28 @@ def reference_1000():
     return ts, jb.simulate(P, S, 1000.0, ts=ts, rtol=1e-12, atol=1e-13, solver=diffrax.Dopri8())
 
 
+def test_rolled_stages_are_the_unrolled_step_and_first_same_as_last():
+    """The body layout's step (stages in a fori_loop, f compiled once) is Dopri5's unrolled step
+    to rounding, and skipping stage 0 with a carried f(Ya) (first same as last) changes nothing;
+    one stale lane makes every lane evaluate stage 0 again."""
+    from jaxboom._engine import _loop as LP
+    from jaxboom._engine._tableaus import DOPRI5
+
+    f = lambda Y, t: jnp.stack([jnp.sin(Y[1]) + t, -Y[0] * Y[1], jnp.cos(Y[0] * t)])
+    Y = jnp.array([[0.3, 0.5, -1.0], [1.0, -0.2, 0.7], [0.1, 0.0, 2.0]])
+    t, h = jnp.array([0.1, 0.2, 3.0]), jnp.array([0.05, 0.1, 0.01])
+    ref = LP._step_explicit(DOPRI5, f, Y, t, h)
+    cold = LP._step_explicit_rolled(DOPRI5, f, Y, t, h, jnp.zeros_like(Y), jnp.zeros(3, bool))
+    warm = LP._step_explicit_rolled(DOPRI5, f, Y, t, h, f(Y, t), jnp.ones(3, bool))
+    stale = LP._step_explicit_rolled(DOPRI5, f, Y, t, h, f(Y, t).at[:, 1].set(jnp.nan), jnp.array([True, False, True]))
+    for a, b, c, d in zip(ref, cold, warm, stale, strict=True):
+        np.testing.assert_allclose(b, a, rtol=1e-14, atol=1e-17)
+        np.testing.assert_array_equal(c, b)
+        np.testing.assert_array_equal(d, b)
+    # the last stage is f(y1): what the next step's stage 0 would compute
+    np.testing.assert_allclose(warm[3], f(warm[0], t + h), rtol=1e-15)
+
+
 @pytest.mark.parametrize("method", ["kencarp4", "dopri5"])
 def test_saved_states_clip_and_dense(method, reference_1000):
     """clip: saves are step ends, as accurate as the final state. dense: cubic Hermite inside steps.

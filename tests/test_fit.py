@@ -165,3 +165,21 @@ def test_observations_after_the_flight_ends():
         jb.fit(heavy, S, np.linspace(1.0, 100.0, 10), np.zeros((10, 3)))
     with pytest.raises(ValueError, match="before the last requested time"):
         jb.synthetic_observations(heavy, S, np.linspace(1.0, 100.0, 10))
+
+
+def test_levenberg_marquardt_damping_is_nielsens():
+    """A run of rejections raises the damping by 2, 4, 8, ... (cumulatively 2, 8, 64, 1024),
+    a good step (gain ratio 1) divides it by 3, a fair one (ratio 1/2) keeps it, and a held
+    dataset keeps both numbers."""
+    lam, nu = jnp.asarray(1.0), jnp.asarray(2.0)
+    seen = []
+    for _ in range(4):
+        lam, nu = F._damping(lam, nu, False, False, -1.0)
+        seen.append(float(lam))
+    assert seen == [2.0, 8.0, 64.0, 1024.0] and float(nu) == 32.0
+    good, nu_good = F._damping(lam, nu, False, True, 1.0)
+    assert float(good) == pytest.approx(1024.0 / 3.0) and float(nu_good) == 2.0
+    assert float(F._damping(lam, nu, False, True, 0.5)[0]) == pytest.approx(1024.0)
+    assert float(F._damping(lam, nu, False, True, 0.0)[0]) == pytest.approx(2048.0)  # accepted, no gain: x2
+    held = F._damping(lam, nu, True, False, -1.0)
+    assert (float(held[0]), float(held[1])) == (1024.0, 32.0)

@@ -144,9 +144,12 @@ def test_body_release_derivatives_reach_the_landing_point_and_ended_saves_have_n
         return (jnp.concatenate([fl.final.position, fl.t_end[None]]), fl.position), (fl.status, fl.position)
 
     x0 = jnp.array([20.0, 10.0])
-    ((j_ind, js_ind), (st, saved)), ((j_ad, _), _) = (
-        jax.jacfwd(lambda x, d=d: land(x, d), has_aux=True)(x0) for d in ("ind", "ad")
-    )
+    (j_ind, js_ind), (st, saved) = jax.jacfwd(lambda x: land(x, "ind"), has_aux=True)(x0)
+    # ad flown in the IND group's vector width (1 + 2 lanes): XLA may round a lane differently
+    # at another width, and at rtol 1e-6 a borderline step then flips (measured: 807 steps
+    # alone, 811 in 3 lanes) and moves this derivative by up to 5% (the map's own sensitivity)
+    (j_ad, _), _ = jax.vmap(jax.jacfwd(lambda x: land(x, "ad"), has_aux=True))(jnp.stack([x0] * 3))
+    j_ad = jax.tree_util.tree_map(lambda a: a[0], j_ad)
     assert int(st) == int(jb.Status.GROUND)
     err = _col_err(j_ind, j_ad)
     assert np.all(err < 2e-4), err

@@ -86,6 +86,51 @@ def _step_explicit(tab: Explicit, f, Ya, t, h):
     return y1, err, ks[0], f1
 
 
+def _step_explicit_rolled(tab: Explicit, f, Ya, t, h, F, fresh):
+    """:func:`_step_explicit` with the stages in a ``fori_loop``: the same tableau (all
+    coefficients summed), but ``f`` is traced and compiled once instead of once per stage. For
+    expensive right-hand sides (the blade-element model: every blade element, its polar and its
+    inflow solve) this compiles in a third of the time and runs faster (measured on the
+    ``quad``, 4 Gauss points, one 7.9 s flight, together with the polar's loop-free lookup and
+    the carried f below: compile 25.4 -> 8.9 s, flight 0.98 -> 0.47 s); cheap right-hand sides
+    keep the unrolled form, which XLA fuses across stages.
+
+    First same as last: ``F`` is f(Ya) carried from the last accepted step (``fresh``: per
+    lane, F is valid). When every lane's is, stage 0 is skipped (one evaluation of f per step
+    saved: 1 of 7 for Dopri5); otherwise the loop starts at stage 0 and evaluates it for all.
+    """
+    s = len(tab.a) + 1
+    A = np.zeros((s, s))
+    for i, row in enumerate(tab.a):
+        A[i + 1, : len(row)] = row
+    A = jnp.asarray(A, Ya.dtype)
+    c = jnp.asarray((0.0,) + tuple(tab.c), Ya.dtype)
+    ks = jnp.zeros((s,) + Ya.shape, Ya.dtype).at[0].set(F)
+
+    def weighted(w, ks):
+        """sum_j w_j ks_j, term by term in stage order: elementwise, so every lane rounds alike
+        whatever the number of lanes (a dot product's summation order may depend on it, and a
+        flight would then take other steps in a group than alone)."""
+        acc = w[0] * ks[0]
+        for j in range(1, s):
+            acc = acc + w[j] * ks[j]
+        return acc
+
+    def stage(i, ks):
+        z = jnp.where(i == 0, Ya, Ya + h * weighted(A[i], ks))
+        return ks.at[i].set(f(z, t + c[i] * h))
+
+    first = jnp.where(jnp.all(fresh), 1, 0) if tab.fsal else 0
+    ks = jax.lax.fori_loop(first, s, stage, ks)
+    k0 = ks[0]
+    if tab.fsal:  # the last row of a is b: y1 is the last stage's point and f(y1) its slope
+        y1, f1 = Ya + h * weighted(A[s - 1], ks), ks[s - 1]
+    else:
+        y1, f1 = Ya + h * weighted(jnp.asarray(tab.b + (0.0,) * (s - len(tab.b)), Ya.dtype), ks), None
+    err = h * weighted(jnp.asarray(tab.e, Ya.dtype), ks)
+    return y1, err, k0, f1
+
+
 def _rotate_solve(Ya, a):
     """Rows W1, W2 replaced by (I - a R)^-1 (w1, w2), R = [[0, -1], [1, 0]]: a 2x2 closed form."""
     w1, w2 = Ya[W1], Ya[W2]
@@ -124,11 +169,15 @@ def _step_additive(tab: Additive, f, Ya, t, h, J):
     return y1, err, f0, None
 
 
-def _stepper(method):
+def _stepper(method, rolled: bool = False):
+    """``(step(f, Ya, t, h, J, F, fresh) -> (y1, err, f0, f1), order)``; ``F``/``fresh``: the
+    carried f(Ya) of the rolled explicit form (ignored by the others)."""
     tab = TABLEAUS[method]
     if isinstance(tab, Explicit):
-        return (lambda f, Ya, t, h, J: _step_explicit(tab, f, Ya, t, h)), tab.order
-    return (lambda f, Ya, t, h, J: _step_additive(tab, f, Ya, t, h, J)), tab.order
+        if rolled:
+            return (lambda f, Ya, t, h, J, F, fresh: _step_explicit_rolled(tab, f, Ya, t, h, F, fresh)), tab.order
+        return (lambda f, Ya, t, h, J, F, fresh: _step_explicit(tab, f, Ya, t, h)), tab.order
+    return (lambda f, Ya, t, h, J, F, fresh: _step_additive(tab, f, Ya, t, h, J)), tab.order
 
 
 def _hermite(y0, y1, f0, f1, h, s):
@@ -239,8 +288,10 @@ def solve_block(f, J_of, Pall, Y0all, dt0all, ts_all, t0, t1, cfg: Config):
     split). ``ts_all``: (N, n_save) save times per flight (ignored when ``cfg.n_save == 0``).
     Returns a dict of output arrays with the flight axis last (states) or first (the rest).
     """
-    step, order = _stepper(cfg.method)
     lay = layout(cfg.layout, cfg.has_gamma)
+    rolled = cfg.layout == "body"
+    fsal = rolled and isinstance(TABLEAUS[cfg.method], Explicit) and TABLEAUS[cfg.method].fsal
+    step, order = _stepper(cfg.method, rolled=rolled)
     if not lay.imex and not isinstance(TABLEAUS[cfg.method], Explicit):
         raise ValueError(f"method {cfg.method!r} needs the semi-body layout; use an explicit method")
     rows = np.asarray(lay.norm)
@@ -290,6 +341,9 @@ def solve_block(f, J_of, Pall, Y0all, dt0all, ts_all, t0, t1, cfg: Config):
     )
     if n_save:
         carry["j"] = zi
+    if fsal:  # f at each lane's point, valid where "fresh" (first same as last)
+        carry["F"] = jnp.zeros_like(carry["Y"])
+        carry["fresh"] = jnp.zeros(lanes, bool)
     if cfg.metrics:
         carry["m"] = _metrics_init(Y0all[:, :lanes], t0 + zf, pos)
         carry["launch"] = Y0all[np.asarray(pos), :lanes]
@@ -311,7 +365,12 @@ def solve_block(f, J_of, Pall, Y0all, dt0all, ts_all, t0, t1, cfg: Config):
         h_prop = c["h"]
         hit = h_prop >= t_target - t
         h = jnp.where(hit, t_target - t, h_prop)
-        Y1, err, f0, f1 = step(fl, Ya, t, h, None if J_of is None else J_of(P))
+        if fsal:  # idle lanes (no flight left) do not force a fresh evaluation
+            F_in, fresh_in = c["F"], c["fresh"] | ~active
+        else:
+            F_in = fresh_in = None
+        Y1, err, f0, f1 = step(fl, Ya, t, h, None if J_of is None else J_of(P), F_in, fresh_in)
+        f_ends = (f0, f1)  # before the save block below reuses the name f1
         sc = atol + rtol * jnp.maximum(jnp.abs(Ya[rows]), jnp.abs(Y1[rows]))
         e = lead(jax.lax.stop_gradient(jnp.sqrt(jnp.mean((err[rows] / sc) ** 2, axis=0))))
         finite = all_of(jnp.isfinite(e) & jnp.all(jnp.isfinite(Y1), axis=0))
@@ -406,6 +465,9 @@ def solve_block(f, J_of, Pall, Y0all, dt0all, ts_all, t0, t1, cfg: Config):
         )
         if n_save:
             new["j"] = jnp.where(take, 0, j)
+        if fsal:  # f(y1) of an accepted step is f at the new point; a refilled lane has none yet
+            new["F"] = jnp.where(accept, f_ends[1], f_ends[0])
+            new["fresh"] = ~take
         if cfg.metrics:
             fresh = _metrics_init(Y0g, t0 + zf, pos)
             new["m"] = _Metrics(*(jnp.where(take, a, b) for a, b in zip(fresh, new["m"], strict=True)))

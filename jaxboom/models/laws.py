@@ -26,6 +26,7 @@ import numpy as np
 from jaxtyping import Array, ArrayLike, Float
 
 from .._checks import is_concrete
+from .._polar import _interval
 
 __all__ = ["CoefficientLaw", "PaperLaw", "BoundedLaw", "TabulatedPolar"]
 
@@ -120,7 +121,7 @@ class BoundedLaw(CoefficientLaw):
 
 
 def _hermite(x, xs, ys, slopes):
-    i = jnp.clip(jnp.searchsorted(xs, x, side="right") - 1, 0, xs.shape[0] - 2)
+    i = _interval(xs, x)  # the table interval of x, without a search loop
     h = xs[i + 1] - xs[i]
     t = (x - xs[i]) / h
     t2, t3 = t * t, t * t * t
