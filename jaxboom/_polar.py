@@ -5,7 +5,7 @@ increasing, covering [-pi, pi]), and evaluates them by interpolation, differenti
 and in the table values (so a fit or a design can move them). Reverse flow (|alpha| > 90 deg,
 the retreating blade of a boomerang) is part of the table. Two interpolations:
 
-- ``"linear"`` (default; ``jnp.interp``, as SmartBoomerangRepo): continuous, with a kink at
+- ``"linear"`` (default; ``jnp.interp``'s values, as SmartBoomerangRepo): continuous, with a kink at
   every table point, so the loads are only piecewise smooth in the state.
 - ``"smooth"``: C2 and periodic, through the same table points: on each interval the quintic
   Hermite polynomial that matches, at both ends, the value and the first and second

@@ -94,8 +94,9 @@ def test_loop_free_polar_lookup_is_jnp_interp():
     from jaxboom._polar import _interval, _linear_interp
 
     p = jb.naca0012()
+    rng = np.random.default_rng(11)  # its own stream: the module's RNG feeds the tests below
     for x, y in ((p.alpha_cl, p.cl), (p.alpha_cd, p.cd), (p.alpha_cm, p.cm)):
-        a = jnp.concatenate([jnp.asarray(RNG.uniform(-math.pi, math.pi, 200)), x, jnp.array([-4.0, 4.0])])
+        a = jnp.concatenate([jnp.asarray(rng.uniform(-math.pi, math.pi, 200)), x, jnp.array([-4.0, 4.0])])
         np.testing.assert_allclose(_linear_interp(a, x, y), jnp.interp(a, x, y), rtol=1e-13, atol=1e-15)
         i = jnp.clip(jnp.searchsorted(x, a, side="right") - 1, 0, x.shape[0] - 2)
         np.testing.assert_array_equal(_interval(x, a), i)
