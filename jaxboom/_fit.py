@@ -182,8 +182,9 @@ class _Problem(eqx.Module):
     def params_of(self, theta, base: Params) -> Params:
         return base.replace(**{f: theta[i] for i, f in enumerate(self.fields)})
 
-    def predict(self, theta, base, state0, ts, t1):
-        """Positions at ts for every flight: (F, n, 3)."""
+    def predict(self, theta, base, state0, ts, t1, factor=None):
+        """Positions at ts for every flight: (F, n, 3); ``factor`` multiplies the tolerances
+        (fused engine only)."""
         p = self.params_of(theta, base)
         if self.engine == "fused":
             return simulate_fast(
@@ -199,6 +200,7 @@ class _Problem(eqx.Module):
                 lanes=8,
                 devices=1,  # inside the fit's jit/vmap: one loop, no sharding
                 derivatives=self.derivatives,
+                tol_factor=factor,
             ).position
 
         def one(s, t):
@@ -216,15 +218,15 @@ class _Problem(eqx.Module):
 
         return jax.vmap(one)(state0, ts)
 
-    def residuals_theta(self, theta, data):
+    def residuals_theta(self, theta, data, factor=None):
         base, state0, ts, obs, weight, _, t1 = data
-        return ((self.predict(theta, base, state0, ts, t1) - obs) * weight).reshape(-1)
+        return ((self.predict(theta, base, state0, ts, t1, factor) - obs) * weight).reshape(-1)
 
-    def residuals(self, z, data):
-        return self.residuals_theta(_from_z(z, self.kinds, data[5]), data)
+    def residuals(self, z, data, factor=None):
+        return self.residuals_theta(_from_z(z, self.kinds, data[5]), data, factor)
 
-    def res_jac(self, z, data):
-        jac, r = jax.jacfwd(lambda zz: (self.residuals(zz, data),) * 2, has_aux=True)(z)
+    def res_jac(self, z, data, factor=None):
+        jac, r = jax.jacfwd(lambda zz: (self.residuals(zz, data, factor),) * 2, has_aux=True)(z)
         return r, jac
 
 
@@ -314,8 +316,14 @@ def _damping(lam, nu, hold, better, rho):
     return jnp.where(hold, lam, lam_new), jnp.where(hold, nu, nu_new)
 
 
-def _run_lm(problem, z0, data, max_iter, gtol, ftol):
+def _run_lm(problem, z0, data, max_iter, gtol, ftol, coarse=None):
     """Levenberg-Marquardt with Marquardt scaling; steps that raise the loss are rejected.
+
+    ``coarse`` (a float > 1, or None): first iterate with the flights' tolerances times
+    ``coarse`` (``problem.res_jac(z, data, factor)``, one compilation for both), and when that
+    converges, evaluate again at the problem's own tolerances and go on from there: the far
+    iterations cost a third of a flight at the fit's tolerance each, the answer and its
+    Jacobian are the fine flights' (``BENCHMARKS.md``).
 
     One residual-and-Jacobian evaluation per iteration, at one call site (so one copy of the
     differentiated flight is compiled): each iteration evaluates the trial point, accepts or
@@ -334,7 +342,10 @@ def _run_lm(problem, z0, data, max_iter, gtol, ftol):
         return (c["k"] < max_iter) & ~c["done"]
 
     def body(c):
-        r_try, jac_try = problem.res_jac(c["z_try"], data)
+        if coarse is None:
+            r_try, jac_try = problem.res_jac(c["z_try"], data)
+        else:
+            r_try, jac_try = problem.res_jac(c["z_try"], data, jnp.where(c["coarse"], coarse, 1.0))
         f_old = jnp.where(c["first"], jnp.inf, 0.5 * jnp.mean(c["r"] ** 2))
         f_new = 0.5 * jnp.mean(r_try * r_try)
         better = _finite(r_try) & _finite(jac_try) & (f_new < f_old)
@@ -354,7 +365,11 @@ def _run_lm(problem, z0, data, max_iter, gtol, ftol):
         small_grad = jnp.max(jnp.abs(g)) / n < gtol
         small_step = jnp.max(jnp.abs(step)) < _step_tol(z) * (1 + jnp.max(jnp.abs(z)))
         failed_start = c["first"] & ~better
-        done = small_pred | small_grad | small_step | (lam > 1e12) | failed_start | ~_finite(step)
+        converged = small_pred | small_grad | small_step
+        failed = (lam > 1e12) | failed_start | ~_finite(step)
+        # converged on the coarse flights: go on from z on the fine ones (evaluated afresh)
+        switch = c["coarse"] & converged & ~failed
+        done = (converged & ~switch) | failed
         return dict(
             z=z,
             r=r,
@@ -366,8 +381,9 @@ def _run_lm(problem, z0, data, max_iter, gtol, ftol):
             hist=c["hist"].at[c["k"]].set(f_now),
             done=done,
             ok=~failed_start & (lam <= 1e12) & _finite(z),
-            z_try=z + jnp.where(_finite(step), step, 0.0),
-            first=jnp.array(False),
+            z_try=jnp.where(switch, z, z + jnp.where(_finite(step), step, 0.0)),
+            first=switch,
+            coarse=c["coarse"] & ~switch,
         )
 
     init = dict(
@@ -383,12 +399,13 @@ def _run_lm(problem, z0, data, max_iter, gtol, ftol):
         ok=jnp.array(True),
         z_try=z0,
         first=jnp.array(True),
+        coarse=jnp.array(coarse is not None),
     )
     c = jax.lax.while_loop(cond, body, init)
     return c["z"], c["k"], c["hist"], c["done"] & c["ok"], c["r"], c["jac"]
 
 
-def _res_jac_lanes(problem, Z, data):
+def _res_jac_lanes(problem, Z, data, factor=None):
     """Residuals (B, N) and Jacobians dr/dz (B, N, p) of B datasets: every flight of every dataset
     in one fused-engine call (B x F lanes), three forward-mode tangents for all datasets at once
     (the datasets are independent, so tangent k moves z_k of every dataset)."""
@@ -411,6 +428,7 @@ def _res_jac_lanes(problem, Z, data):
             atol=problem.atol,
             max_steps=problem.max_steps,
             devices=1,  # inside the fit's jit: one loop, no sharding
+            tol_factor=None if factor is None else jnp.repeat(factor, F),  # (B,) per dataset
         ).position
         return pos.reshape((B, F) + pos.shape[1:])
 
@@ -421,11 +439,12 @@ def _res_jac_lanes(problem, Z, data):
     return r, jac
 
 
-def _run_lm_lanes(problem, z0, data, max_iter, gtol, ftol):
+def _run_lm_lanes(problem, z0, data, max_iter, gtol, ftol, coarse=None):
     """:func:`_run_lm` for B datasets at once, every dataset's flights in the same lanes.
 
     The same iteration, vectorised over the datasets; a dataset that has stopped keeps its
-    point (its flights still fly, masked). Returns per-dataset arrays with a leading B.
+    point (its flights still fly, masked). ``coarse`` as in :func:`_run_lm`, per dataset: each
+    flies its own tolerance. Returns per-dataset arrays with a leading B.
     """
     B = data[3].shape[0]
     p = z0.shape[0]
@@ -438,7 +457,8 @@ def _run_lm_lanes(problem, z0, data, max_iter, gtol, ftol):
         return (c["k"] < max_iter) & ~jnp.all(c["done"])
 
     def body(c):
-        r_try, jac_try = _res_jac_lanes(problem, c["z_try"], data)
+        factor = None if coarse is None else jnp.where(c["coarse"], coarse, 1.0)
+        r_try, jac_try = _res_jac_lanes(problem, c["z_try"], data, factor)
         f_old = jnp.where(c["first"], jnp.inf, 0.5 * jnp.mean(c["r"] ** 2, axis=1))
         f_new = 0.5 * jnp.mean(r_try * r_try, axis=1)
         live = ~c["done"]
@@ -462,11 +482,13 @@ def _run_lm_lanes(problem, z0, data, max_iter, gtol, ftol):
         small_grad = jnp.max(jnp.abs(g), axis=1) / n < gtol
         small_step = jnp.max(jnp.abs(step), axis=1) < _step_tol(z) * (1 + jnp.max(jnp.abs(z), axis=1))
         failed_start = c["first"] & ~better
-        stop = small_pred | small_grad | small_step | (lam > 1e12) | failed_start | ~fin(step, 1)
-        done = c["done"] | (live & stop)
+        converged = small_pred | small_grad | small_step
+        failed = (lam > 1e12) | failed_start | ~fin(step, 1)
+        switch = live & c["coarse"] & converged & ~failed  # on to the fine flights, from z
+        done = c["done"] | (live & ((converged & ~switch) | failed))
         ok = jnp.where(live, ~failed_start & (lam <= 1e12) & fin(z, 1), c["ok"])
         hist = c["hist"].at[:, c["k"]].set(jnp.where(live, f_now, jnp.nan))
-        step = jnp.where(fin(step, 1)[:, None] & ~done[:, None], step, 0.0)
+        step = jnp.where(fin(step, 1)[:, None] & ~done[:, None] & ~switch[:, None], step, 0.0)
         return dict(
             z=z,
             r=r,
@@ -480,7 +502,8 @@ def _run_lm_lanes(problem, z0, data, max_iter, gtol, ftol):
             done=done,
             ok=ok,
             z_try=z + step,
-            first=jnp.array(False),
+            first=switch,
+            coarse=c["coarse"] & ~switch,
         )
 
     init = dict(
@@ -496,7 +519,8 @@ def _run_lm_lanes(problem, z0, data, max_iter, gtol, ftol):
         done=jnp.zeros((B,), bool),
         ok=jnp.ones((B,), bool),
         z_try=Z0,
-        first=jnp.array(True),
+        first=jnp.ones((B,), bool),
+        coarse=jnp.full((B,), coarse is not None),
     )
     c = jax.lax.while_loop(cond, body, init)
     return c["z"], c["kb"], c["hist"], c["done"] & c["ok"], c["r"], c["jac"]
@@ -550,10 +574,26 @@ def _step_tol(z) -> float:
     return max(1e-12, 10 * float(jnp.finfo(z.dtype).eps))
 
 
+# the relative tolerance of the Levenberg-Marquardt fit's first iterations on the fused engine:
+# KenCarp4 at 3e-5 / 3e-8 keeps final positions within 1e-7 of a Dopri8 reference on the
+# paper's flights (BENCHMARKS.md) in a third of the steps of 1e-6 / 1e-9
+_COARSE_RTOL = 3e-5
+
+
+def _coarse_factor(problem) -> float | None:
+    """How much looser the LM fit's first iterations fly (None: not at all)."""
+    if problem.engine != "fused" or problem.rtol >= _COARSE_RTOL:
+        return None
+    return _COARSE_RTOL / problem.rtol
+
+
 def _core(problem, optimizer, max_iter, gtol, ftol, sigma_given, z0, data):
     """Pure, vmappable: optimise, then Gauss-Newton uncertainty in the physical fields."""
     ftol = _floor(ftol, z0)
-    z, k, hist, converged, r, jac_z = _RUNNERS[optimizer](problem, z0, data, max_iter, gtol, ftol)
+    if optimizer == "lm":
+        z, k, hist, converged, r, jac_z = _run_lm(problem, z0, data, max_iter, gtol, ftol, _coarse_factor(problem))
+    else:
+        z, k, hist, converged, r, jac_z = _RUNNERS[optimizer](problem, z0, data, max_iter, gtol, ftol)
     if jac_z is None:
         r, jac_z = problem.res_jac(z, data)
     return _uncertainty(problem, z, k, hist, converged, r, jac_z, data[5], sigma_given)
@@ -593,7 +633,8 @@ _core_jit = eqx.filter_jit(_core)
 def _core_batch(problem, optimizer, max_iter, gtol, ftol, sigma_given, z0, data):
     ftol = _floor(ftol, z0)
     if optimizer == "lm" and problem.engine == "fused":  # every dataset's flights in one set of lanes
-        z, k, hist, converged, r, jac_z = _run_lm_lanes(problem, z0, data, max_iter, gtol, ftol)
+        coarse = _coarse_factor(problem)
+        z, k, hist, converged, r, jac_z = _run_lm_lanes(problem, z0, data, max_iter, gtol, ftol, coarse)
         one = lambda *a: _uncertainty(problem, *a, data[5], sigma_given)
         return jax.vmap(one)(z, k, hist, converged, r, jac_z)
     axes = (None, None, None, 0, None, None, None)
@@ -792,10 +833,13 @@ def fit(
             machine epsilons of the dtype: 1.2e-6 in float32, where the default cannot be met).
         rtol: the flights' relative tolerance; the flights' integration defaults as
             everywhere (1e-6, 1e-9, 200,000 steps, KenCarp4 in float64;
-            :class:`jaxboom.Integrator`). For tracked data the looser ``rtol=3e-5, atol=3e-8``
-            keep final positions within 1e-7 relative of a Dopri8 reference on the paper's
-            flights (5e-5 l on a 500 l flight, far below any tracking noise) and gave the same
-            estimates to 0.01 standard errors in 42% of the time (``benchmarks/fitting.py``).
+            :class:`jaxboom.Integrator`). With ``optimizer="lm"`` on the fused engine the
+            first iterations fly at ``rtol=3e-5`` and ``atol`` scaled alike (which keep final
+            positions within 1e-7 relative of a Dopri8 reference on the paper's flights) and,
+            once they have converged, the fit goes on at these tolerances to its answer, so the
+            estimates and their Jacobian are those of ``rtol`` (``BENCHMARKS.md``). Passing
+            ``rtol=3e-5, atol=3e-8`` yourself skips the fine iterations (same estimates to 0.01
+            standard errors on the paper's flights).
         atol: the flights' absolute tolerance (default 1e-9 in float64).
         max_steps: the flights' step limit (default 200,000).
         method: the engine's method (default ``"kencarp4"``; see :func:`jaxboom.simulate_fast`).

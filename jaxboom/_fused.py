@@ -151,6 +151,7 @@ def simulate_fast(
     metrics: bool = False,
     integrator: Integrator | None = None,
     derivatives: str = "ind",
+    tol_factor=None,
 ) -> Trajectory:
     """Fly one boomerang or a batch with the fused engine (see :mod:`jaxboom._engine`).
 
@@ -216,6 +217,10 @@ def simulate_fast(
             ``"ind-central"`` (two copies per tangent, central differences, about 1e-8) or
             ``"ad"`` (``jax.jvp`` through the loop: exact, about 3 flights per tangent).
             Tangents of a model's own arrays always take ``"ad"`` (``docs/engine.md``).
+        tol_factor: multiplies ``rtol`` and ``atol``: a positive scalar or (B,) per flight
+            (default ``None``: 1). Unlike ``rtol``, an array and not a compilation setting:
+            calls that differ only in it reuse one compilation, and it may be a traced value
+            (``jb.fit`` runs its first iterations at 30 times its tolerances this way).
 
     Returns:
         Trajectory: JAX arrays, with the leading axis B for a batched input; ``metrics`` is
@@ -285,7 +290,15 @@ def simulate_fast(
     t0_a, t1_a = jnp.asarray(t0, ft), jnp.asarray(t1, ft)
     dt0_a = None if dt0 is None else jnp.asarray(dt0, ft)
     ts_a = None if ts is None else jnp.asarray(ts)
-    res = solve(resolved, params, state0, t0_a, t1_a, ts_a, wind_a, dt0_a, n, cfg)
+    if tol_factor is not None:
+        if np.ndim(tol_factor) not in (0, 1) or (np.ndim(tol_factor) == 1 and np.shape(tol_factor)[0] != n):
+            shape = np.shape(tol_factor)
+            raise ValueError(f"simulate_fast: tol_factor must be a scalar or have shape ({n},), got {shape}")
+        if is_concrete(tol_factor) and not np.all(np.isfinite(tol_factor) & (np.asarray(tol_factor) > 0)):
+            raise ValueError("simulate_fast: tol_factor must be finite and > 0")
+    # always an array: calls with and without a factor, or with another one, share a compilation
+    tol_factor = jnp.asarray(1.0 if tol_factor is None else tol_factor, ft)
+    res = solve(resolved, params, state0, t0_a, t1_a, ts_a, wind_a, dt0_a, n, cfg, tol_factor)
     return _trajectory(res, ts, n, batched, has_gamma, cfg)
 
 

@@ -220,6 +220,27 @@ def test_eager_calls_reuse_the_compilation():
     assert len(calls) > traced  # other settings: a new compilation
 
 
+def test_tolerance_factor_is_the_looser_tolerance_without_a_new_compilation():
+    """tol_factor k flies as rtol k, atol k (same steps, same states), per flight in a batch,
+    and a new k reuses the compilation; bad factors are refused."""
+    calls = _Calls()
+    model = _Counting(calls)
+    k = 30.0
+    loose = simulate_fast(P, S, 300.0, model=model, rtol=1e-6 * k, atol=1e-9 * k)
+    scaled = simulate_fast(P, S, 300.0, model=model, tol_factor=k)
+    traced = len(calls)
+    assert int(scaled.n_steps) == int(loose.n_steps)
+    np.testing.assert_allclose(np.asarray(scaled.final.position), np.asarray(loose.final.position), rtol=1e-12)
+    tight = simulate_fast(P, S, 300.0, model=model, tol_factor=1.0)
+    assert len(calls) == traced  # another factor: the same compilation
+    assert int(tight.n_steps) > 2 * int(scaled.n_steps)
+    both = simulate_fast(P.replace(cy1=jnp.array([5.0, 5.0])), S, 300.0, model=model, tol_factor=jnp.array([1.0, k]))
+    assert np.asarray(both.n_steps).tolist() == [int(tight.n_steps), int(scaled.n_steps)]
+    for bad in (0.0, -1.0, jnp.inf, jnp.ones(3)):
+        with pytest.raises(ValueError, match="tol_factor"):
+            simulate_fast(P, S, 300.0, model=model, tol_factor=bad)
+
+
 def test_float32_follows_the_input_dtype():
     with enable_x64(False):
         p = jb.Params(**{f: jnp.float32(getattr(P, f)) for f in jb.Params.fields()})

@@ -143,7 +143,8 @@ def test_failing_lane_does_not_spoil_the_others():
     Y0 = Y0.at[L.U, 1].set(jnp.nan)
     cfg = E.Config("dopri5", 1e-6, 1e-9, 2, 1000, False, 1e-2, False, "clip", 0, False, 1)
     f = L.derivative(jb.models.Averaged(), False)
-    res = _loop.solve_block(f, lambda p: p[1], Prows, Y0, jnp.full(3, 0.1), jnp.zeros((3, 1)), 0.0, 50.0, cfg)
+    settings = jnp.stack([jnp.full(3, 0.1), jnp.ones(3)])  # first steps, tolerance factors
+    res = _loop.solve_block(f, lambda p: p[1], Prows, Y0, settings, jnp.zeros((3, 1)), 0.0, 50.0, cfg)
     assert np.asarray(res["status"]).tolist() == [Status.COMPLETED, Status.FAILED, Status.COMPLETED]
     np.testing.assert_array_equal(np.asarray(res["Y"][:, 0]), np.asarray(res["Y"][:, 2]))
     assert int(res["steps"][1]) == 0

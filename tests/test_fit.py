@@ -183,3 +183,35 @@ def test_levenberg_marquardt_damping_is_nielsens():
     assert float(F._damping(lam, nu, False, True, 0.0)[0]) == pytest.approx(2048.0)  # accepted, no gain: x2
     held = F._damping(lam, nu, True, False, -1.0)
     assert (float(held[0]), float(held[1])) == (1024.0, 32.0)
+
+
+class _ToyProblem:
+    """Linear least squares whose residuals shift with the tolerance factor (as a flight's do
+    at a looser tolerance): the coarse minimum is not the fine one."""
+
+    A = jnp.array([[1.0, 0.2], [0.3, 2.0], [1.5, -0.4], [0.0, 1.0]])
+    b = jnp.array([1.0, -2.0, 0.5, 3.0])
+    shift = jnp.array([1.0, -1.0, 2.0, 0.5]) * 1e-3
+
+    def residuals(self, z, data=None, factor=1.0):
+        return self.A @ z - self.b + (factor - 1.0) * self.shift
+
+    def res_jac(self, z, data=None, factor=1.0):
+        return self.residuals(z, data, factor), self.A
+
+
+def test_lm_iterates_coarse_then_finishes_on_the_fine_residuals():
+    """With ``coarse``, the LM converges on the coarse residuals, switches, and ends at the fine
+    problem's minimum (not the coarse one, 1e-3 away), with the fine Jacobian and residuals."""
+    prob = _ToyProblem()
+    z0 = jnp.array([5.0, -5.0])
+    fine = jnp.linalg.lstsq(prob.A, prob.b)[0]
+    coarse_min = jnp.linalg.lstsq(prob.A, prob.b - 29.0 * prob.shift)[0]
+    assert float(jnp.max(jnp.abs(fine - coarse_min))) > 1e-4
+    z, k, hist, ok, r, jac = F._run_lm(prob, z0, None, 50, 1e-14, 1e-14, coarse=30.0)
+    assert bool(ok)
+    np.testing.assert_allclose(np.asarray(z), np.asarray(fine), rtol=0, atol=1e-9)
+    np.testing.assert_allclose(np.asarray(r), np.asarray(prob.residuals(z)), atol=1e-12)
+    z1, k1, *_ = F._run_lm(prob, z0, None, 50, 1e-14, 1e-14)  # no coarse phase: the same answer
+    np.testing.assert_allclose(np.asarray(z1), np.asarray(fine), atol=1e-9)
+    assert int(k) > int(k1)  # the switch costs evaluations: one re-evaluation at least

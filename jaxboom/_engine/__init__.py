@@ -37,13 +37,25 @@ def _batch(a, n):
     return jnp.broadcast_to(a[:, None] if a.ndim == 1 else a, (a.shape[0], n))
 
 
+def _settings(f, P, Y0, t0, t1, dt0, tol_factor, n, dtype, cfg):
+    """(2, n): each flight's first step (Hairer's estimate, or ``dt0``) and tolerance factor."""
+    k = jnp.broadcast_to(jnp.asarray(1.0 if tol_factor is None else tol_factor, dtype), (n,))
+    k = jax.lax.stop_gradient(k)
+    if dt0 is None:
+        h0 = initial_step(f, P, Y0, t0, t1 - t0, cfg, k)
+    else:
+        h0 = jnp.full(n, dt0, dtype)
+    return jax.lax.stop_gradient(jnp.stack([h0, k]))
+
+
 @eqx.filter_jit
-def solve(model, params, state0, t0, t1, ts, wind, dt0, n: int, cfg: Config) -> dict:
+def solve(model, params, state0, t0, t1, ts, wind, dt0, n: int, cfg: Config, tol_factor=None) -> dict:
     """Fly ``n`` flights (fields of params/state0 scalar or with a leading axis n).
 
     ``ts``: None, (n_save,) shared or (n, n_save) per flight. ``wind``: (3,) or (n, 3).
-    ``dt0``: None (Hairer's estimate per flight) or a scalar. Returns the dict of
-    :func:`._loop.solve_block` with the flight axis of length n.
+    ``dt0``: None (Hairer's estimate per flight) or a scalar. ``tol_factor``: None (1), a
+    scalar or (n,): multiplies ``cfg.rtol`` and ``cfg.atol`` (traced: no recompilation).
+    Returns the dict of :func:`._loop.solve_block` with the flight axis of length n.
     """
     dtype = jnp.result_type(jnp.asarray(state0.u).dtype, float)
     P = _batch(param_rows(params, wind, dtype), n)
@@ -51,20 +63,17 @@ def solve(model, params, state0, t0, t1, ts, wind, dt0, n: int, cfg: Config) -> 
     t0 = jnp.asarray(t0, dtype)
     t1 = jnp.asarray(t1, dtype)
     f = derivative(model, cfg.has_gamma)
-    if dt0 is None:
-        dt0s = jax.lax.stop_gradient(initial_step(f, P, Y0, t0, t1 - t0, cfg))
-    else:
-        dt0s = jnp.full(n, dt0, dtype)
+    settings = _settings(f, P, Y0, t0, t1, dt0, tol_factor, n, dtype, cfg)
     if cfg.n_save:
         tsa = jnp.asarray(ts, dtype)
         tsa = jnp.broadcast_to(tsa, (n, cfg.n_save))
     else:
         tsa = jnp.zeros((n, 1), dtype)
-    return fly_rows(model, cfg, P, Y0, dt0s, tsa, t0, t1)
+    return fly_rows(model, cfg, P, Y0, settings, tsa, t0, t1)
 
 
 @eqx.filter_jit
-def solve_body(model, state0, t0, t1, ts, wind, dt0, n: int, cfg: Config) -> dict:
+def solve_body(model, state0, t0, t1, ts, wind, dt0, n: int, cfg: Config, tol_factor=None) -> dict:
     """Fly ``n`` flights of a full-rigid-body model (:mod:`._body_layout`); as :func:`solve`.
 
     ``state0``: a :class:`jaxboom._body.BodyState` (leaves (3,)/(4,) or (n, 3)/(n, 4)); ``wind``
@@ -78,12 +87,9 @@ def solve_body(model, state0, t0, t1, ts, wind, dt0, n: int, cfg: Config) -> dic
     t0 = jnp.asarray(t0, dtype)
     t1 = jnp.asarray(t1, dtype)
     f = BL.derivative(model)
-    if dt0 is None:
-        dt0s = jax.lax.stop_gradient(initial_step(f, P, Y0, t0, t1 - t0, cfg))
-    else:
-        dt0s = jnp.full(n, dt0, dtype)
+    settings = _settings(f, P, Y0, t0, t1, dt0, tol_factor, n, dtype, cfg)
     if cfg.n_save:
         tsa = jnp.broadcast_to(jnp.asarray(ts, dtype), (n, cfg.n_save))
     else:
         tsa = jnp.zeros((n, 1), dtype)
-    return fly_rows(model, cfg, P, Y0, dt0s, tsa, t0, t1)
+    return fly_rows(model, cfg, P, Y0, settings, tsa, t0, t1)

@@ -83,7 +83,7 @@ def _derivative(model, cfg: Config):
     return derivative(model, cfg.has_gamma), (lambda Pr: Pr[j])
 
 
-def _plain(static, cfg: Config, arrs, P, Y0, dt0s, tsa, t0, t1) -> dict:
+def _plain(static, cfg: Config, arrs, P, Y0, settings, tsa, t0, t1) -> dict:
     """The flights without the custom derivative: one refill loop per device."""
     f, J_of = _derivative(eqx.combine(arrs, static), cfg)
 
@@ -91,11 +91,11 @@ def _plain(static, cfg: Config, arrs, P, Y0, dt0s, tsa, t0, t1) -> dict:
         return solve_block(f, J_of, P_, Y_, d_, ts_, t0, t1, cfg)
 
     if cfg.devices <= 1:
-        return block(P, Y0, dt0s, tsa)
-    return _sharded(block, P, Y0, dt0s, tsa, cfg)
+        return block(P, Y0, settings, tsa)
+    return _sharded(block, P, Y0, settings, tsa, cfg)
 
 
-def _sharded(block, P, Y0, dt0s, tsa, cfg: Config):
+def _sharded(block, P, Y0, settings, tsa, cfg: Config):
     """Each of ``cfg.devices`` local devices runs its own refill loop over a contiguous block
     of whole groups (``cfg.group`` columns each)."""
     devices, g = cfg.devices, cfg.group
@@ -105,7 +105,7 @@ def _sharded(block, P, Y0, dt0s, tsa, cfg: Config):
     if pad:
         P = jnp.concatenate([P, jnp.repeat(P[:, -1:], pad, axis=1)], axis=1)
         Y0 = jnp.concatenate([Y0, jnp.repeat(Y0[:, -1:], pad, axis=1)], axis=1)
-        dt0s = jnp.concatenate([dt0s, jnp.repeat(dt0s[-1:], pad)])
+        settings = jnp.concatenate([settings, jnp.repeat(settings[:, -1:], pad, axis=1)], axis=1)
         tsa = jnp.concatenate([tsa, jnp.repeat(tsa[-1:], pad, axis=0)], axis=0)
     mesh = Mesh(np.asarray(jax.devices()[:devices]), ("d",))
     col, vec = PartitionSpec(None, "d"), PartitionSpec("d")
@@ -114,8 +114,8 @@ def _sharded(block, P, Y0, dt0s, tsa, cfg: Config):
         out_specs["save"] = col
     if cfg.metrics:
         out_specs["metrics"] = _Metrics(*([vec] * len(_Metrics._fields)))
-    fn = jax.shard_map(block, mesh=mesh, in_specs=(col, col, vec, vec), out_specs=out_specs, check_vma=False)
-    res = fn(P, Y0, dt0s, tsa)
+    fn = jax.shard_map(block, mesh=mesh, in_specs=(col, col, col, vec), out_specs=out_specs, check_vma=False)
+    res = fn(P, Y0, settings, tsa)
     return _trim(res, n)
 
 
@@ -134,7 +134,7 @@ def _trim(res, n):
 # --- the flight with its custom derivative -----------------------------------------------------
 
 
-def fly_rows(model, cfg: Config, P, Y0, dt0s, tsa, t0, t1) -> dict:
+def fly_rows(model, cfg: Config, P, Y0, settings, tsa, t0, t1) -> dict:
     """Fly the columns of (P, Y0) (see :func:`._loop.solve_block` for the arguments and outputs).
 
     Differentiable in forward mode (``jax.jvp``, ``jax.jacfwd``) by internal numerical
@@ -144,12 +144,12 @@ def fly_rows(model, cfg: Config, P, Y0, dt0s, tsa, t0, t1) -> dict:
     if cfg.derivatives not in DERIVATIVES:
         raise ValueError(f"derivatives must be one of {DERIVATIVES}, got {cfg.derivatives!r}")
     arrs, static = eqx.partition(model, eqx.is_array)
-    return _flight(static, cfg, arrs, P, Y0, dt0s, tsa, t0, t1)
+    return _flight(static, cfg, arrs, P, Y0, settings, tsa, t0, t1)
 
 
 @functools.partial(jax.custom_jvp, nondiff_argnums=(0, 1))
-def _flight(static, cfg, arrs, P, Y0, dt0s, tsa, t0, t1):
-    return _plain(static, cfg, arrs, P, Y0, dt0s, tsa, t0, t1)
+def _flight(static, cfg, arrs, P, Y0, settings, tsa, t0, t1):
+    return _plain(static, cfg, arrs, P, Y0, settings, tsa, t0, t1)
 
 
 def _is_zero(t) -> bool:
@@ -176,16 +176,17 @@ def _float0_like(x):
 
 
 def _flight_jvp(static, cfg, primals, tangents):
-    arrs, P, Y0, dt0s, tsa, t0, t1 = primals
+    arrs, P, Y0, settings, tsa, t0, t1 = primals
     d_arrs, dP, dY0, _, dts, d_t0, d_t1 = tangents
-    # the first step (dt0s) is a setting, not a differentiable input: its tangent is dropped
+    # the settings (each flight's first step and tolerance factor) are not differentiable
+    # inputs: their tangent is dropped
     if cfg.derivatives == "ad" or not (_is_zero(d_arrs) and _is_zero(d_t0) and _is_zero(d_t1)):
         tang = _instantiate(tangents, primals)
-        tang = (tang[0], tang[1], tang[2], jnp.zeros_like(dt0s), tang[4], tang[5], tang[6])
+        tang = (tang[0], tang[1], tang[2], jnp.zeros_like(settings), tang[4], tang[5], tang[6])
         return jax.jvp(functools.partial(_plain, static, cfg), primals, tang)  # float0 for int outputs
     dP = jnp.zeros_like(P) if _sz(dP) else dP
     dY0 = jnp.zeros_like(Y0) if _sz(dY0) else dY0
-    res, dfl = _ind(static, cfg)(arrs, P, Y0, dt0s, tsa, t0, t1, dP, dY0)
+    res, dfl = _ind(static, cfg)(arrs, P, Y0, settings, tsa, t0, t1, dP, dY0)
     dres = dict(
         Y=dfl["Y"],
         t=dfl["t"],
@@ -216,7 +217,7 @@ _flight.defjvp(_flight_jvp, symbolic_zeros=True)
 # --- internal numerical differentiation -------------------------------------------------------
 
 
-def _group(static, cfg: Config, arrs, P, Y0, dt0s, tsa, t0, t1, dPk, dY0k):
+def _group(static, cfg: Config, arrs, P, Y0, settings, tsa, t0, t1, dPk, dY0k):
     """The flights and their k directional derivatives (dPk (k, NP, n), dY0k (k, NS, n)).
 
     Column j of the batch flies as the group (x_j, x_j + delta_1j v_1j, ..., x_j + delta_kj v_kj)
@@ -238,10 +239,10 @@ def _group(static, cfg: Config, arrs, P, Y0, dt0s, tsa, t0, t1, dPk, dY0k):
     xg = jnp.moveaxis(xg, 0, -1).reshape(x.shape[0], n * g)  # flight-major: column j*g + i
     npr = P.shape[0]
     Pg, Y0g = xg[:npr], xg[npr:]
-    dt0g = jnp.repeat(dt0s, g)
+    settings_g = jnp.repeat(settings, g, axis=1)
     tsg = jnp.repeat(tsa, g, axis=0)
     cfg_g = cfg._replace(group=g, lanes=cfg.lanes * g)  # fly_rows is always called with group 1
-    res_g = _plain(static, cfg_g, arrs, Pg, Y0g, dt0g, tsg, t0, t1)
+    res_g = _plain(static, cfg_g, arrs, Pg, Y0g, settings_g, tsg, t0, t1)
 
     def split(a, axis):
         """(..., n * g, ...) -> lead (..., n, ...) and difference quotients (k, ..., n, ...)."""
@@ -276,26 +277,26 @@ def _group(static, cfg: Config, arrs, P, Y0, dt0s, tsa, t0, t1, dPk, dY0k):
 
 
 def _ind(static, cfg: Config):
-    """``(arrs, P, Y0, dt0s, tsa, t0, t1, dP, dY0) -> (res, dres)``: one direction, or all of
+    """``(arrs, P, Y0, settings, tsa, t0, t1, dP, dY0) -> (res, dres)``: one direction, or all of
     a ``vmap``'s directions in one group (the primal flies once)."""
 
     @custom_vmap
-    def one(arrs, P, Y0, dt0s, tsa, t0, t1, dP, dY0):
-        res, dres = _group(static, cfg, arrs, P, Y0, dt0s, tsa, t0, t1, dP[None], dY0[None])
+    def one(arrs, P, Y0, settings, tsa, t0, t1, dP, dY0):
+        res, dres = _group(static, cfg, arrs, P, Y0, settings, tsa, t0, t1, dP[None], dY0[None])
         return res, jax.tree_util.tree_map(lambda a: a[0], dres)
 
     @one.def_vmap
-    def rule(axis_size, in_batched, arrs, P, Y0, dt0s, tsa, t0, t1, dP, dY0):
+    def rule(axis_size, in_batched, arrs, P, Y0, settings, tsa, t0, t1, dP, dY0):
         primal_batched = any(jax.tree_util.tree_leaves(in_batched[:7]))
         if not primal_batched:  # the vmap is over tangent directions: one group of axis_size + 1
             dPk = dP if in_batched[7] else jnp.broadcast_to(dP, (axis_size,) + dP.shape)
             dY0k = dY0 if in_batched[8] else jnp.broadcast_to(dY0, (axis_size,) + dY0.shape)
-            res, dres = _group(static, cfg, arrs, P, Y0, dt0s, tsa, t0, t1, dPk, dY0k)
+            res, dres = _group(static, cfg, arrs, P, Y0, settings, tsa, t0, t1, dPk, dY0k)
             out_b = (jax.tree_util.tree_map(lambda _: False, res), jax.tree_util.tree_map(lambda _: True, dres))
             return (res, dres), out_b
         # a vmap over the flights' own inputs: batch the one-direction flight (a batched loop)
         axes = jax.tree_util.tree_map(lambda b: 0 if b else None, in_batched)
-        out = jax.vmap(one.fun, in_axes=tuple(axes))(arrs, P, Y0, dt0s, tsa, t0, t1, dP, dY0)
+        out = jax.vmap(one.fun, in_axes=tuple(axes))(arrs, P, Y0, settings, tsa, t0, t1, dP, dY0)
         return out, jax.tree_util.tree_map(lambda _: True, out)
 
     return one

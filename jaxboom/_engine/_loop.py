@@ -186,11 +186,12 @@ def _hermite(y0, y1, f0, f1, h, s):
     return (2 * s3 - 3 * s2 + 1) * y0 + (s3 - 2 * s2 + s) * h * f0 + (3 * s2 - 2 * s3) * y1 + (s3 - s2) * h * f1
 
 
-def initial_step(f, P, Y0, t0, t_span, cfg: Config):
-    """Hairer, Norsett & Wanner (1993), sec. II.4, vectorised over the columns."""
+def initial_step(f, P, Y0, t0, t_span, cfg: Config, k=1.0):
+    """Hairer, Norsett & Wanner (1993), sec. II.4, vectorised over the columns (``k``: the
+    tolerance factor, scalar or per column)."""
     rows = np.asarray(layout(cfg.layout, cfg.has_gamma).norm)
     order = TABLEAUS[cfg.method].order
-    sc = cfg.atol + cfg.rtol * jnp.abs(Y0[rows])
+    sc = (cfg.atol + cfg.rtol * jnp.abs(Y0[rows])) * k
     f0 = f(P, Y0, t0)
     d0 = jnp.sqrt(jnp.mean((Y0[rows] / sc) ** 2, axis=0))
     d1 = jnp.sqrt(jnp.mean((f0[rows] / sc) ** 2, axis=0))
@@ -281,8 +282,12 @@ def _metrics_finish(m: _Metrics, launch, Ya, t, pos):
     )
 
 
-def solve_block(f, J_of, Pall, Y0all, dt0all, ts_all, t0, t1, cfg: Config):
+def solve_block(f, J_of, Pall, Y0all, settings, ts_all, t0, t1, cfg: Config):
     """Fly every column of (Pall (NP, N), Y0all (NS, N)) with ``cfg.lanes`` lanes.
+
+    ``settings`` (2, N): each flight's first step and its tolerance factor, which multiplies
+    ``cfg.rtol`` and ``cfg.atol`` (an array, not part of the compilation key: one compiled
+    loop flies at any tolerance, and the flights of a batch may differ).
 
     ``f(P, Y, t)`` is the derivative on rows; ``J_of(P)`` the inertia ratio row (for the IMEX
     split). ``ts_all``: (N, n_save) save times per flight (ignored when ``cfg.n_save == 0``).
@@ -329,7 +334,8 @@ def solve_block(f, J_of, Pall, Y0all, dt0all, ts_all, t0, t1, cfg: Config):
         out["metrics"] = _Metrics(*(jnp.zeros(n + 1, a.dtype) for a in _metrics_init(Y0all[:, :1], t0 + zf[:1], pos)))
     carry = dict(
         t=zf + t0,
-        h=dt0all[:lanes],
+        h=settings[0, :lanes],
+        k=settings[1, :lanes],
         Y=Y0all[:, :lanes],
         P=Pall[:, :lanes],
         idx=jnp.arange(lanes, dtype=jnp.int32),
@@ -371,14 +377,15 @@ def solve_block(f, J_of, Pall, Y0all, dt0all, ts_all, t0, t1, cfg: Config):
             F_in = fresh_in = None
         Y1, err, f0, f1 = step(fl, Ya, t, h, None if J_of is None else J_of(P), F_in, fresh_in)
         f_ends = (f0, f1)  # before the save block below reuses the name f1
-        sc = atol + rtol * jnp.maximum(jnp.abs(Ya[rows]), jnp.abs(Y1[rows]))
+        kt = c["k"]  # this lane's tolerance factor
+        sc = atol * kt + rtol * kt * jnp.maximum(jnp.abs(Ya[rows]), jnp.abs(Y1[rows]))
         e = lead(jax.lax.stop_gradient(jnp.sqrt(jnp.mean((err[rows] / sc) ** 2, axis=0))))
         finite = all_of(jnp.isfinite(e) & jnp.all(jnp.isfinite(Y1), axis=0))
         ok = active & finite & (e <= 1.0)
         if cfg.stop_at_ground:
             x0, x1 = lead(jax.lax.stop_gradient(Ya[X])), lead(jax.lax.stop_gradient(Y1[X]))
             crossing = ok & (x1 < 0)
-            landed = crossing & (-x1 <= atol)
+            landed = crossing & (-x1 <= atol * lead(kt))
             secant = crossing & ~landed
         else:
             landed = secant = jnp.zeros(lanes, bool)
@@ -453,7 +460,8 @@ def solve_block(f, J_of, Pall, Y0all, dt0all, ts_all, t0, t1, cfg: Config):
         Y0g = Y0all[:, g]
         new.update(
             t=jnp.where(take, t0, t),
-            h=jnp.where(take, dt0all[g], h_new),
+            h=jnp.where(take, settings[0, g], h_new),
+            k=jnp.where(take, settings[1, g], c["k"]),
             Y=jnp.where(take, Y0g, Ya),
             P=jnp.where(take, Pall[:, g], P),
             idx=jnp.where(finished, jnp.where(take, new_idx, n), c["idx"]),
