@@ -321,8 +321,9 @@ def _run_lm(problem, z0, data, max_iter, gtol, ftol, coarse=None):
 
     ``coarse`` (a float > 1, or None): first iterate with the flights' tolerances times
     ``coarse`` (``problem.res_jac(z, data, factor)``, one compilation for both), and when that
-    converges, evaluate again at the problem's own tolerances and go on from there: the far
-    iterations cost a third of a flight at the fit's tolerance each, the answer and its
+    converges (to a relative decrease of ``_COARSE_FTOL``), evaluate again at the problem's own
+    tolerances, with the damping reset to Gauss-Newton's, and go on from there: the far
+    iterations cost a tenth of a flight at the fit's tolerance each, the answer and its
     Jacobian are the fine flights' (``BENCHMARKS.md``).
 
     One residual-and-Jacobian evaluation per iteration, at one call site (so one copy of the
@@ -361,7 +362,8 @@ def _run_lm(problem, z0, data, max_iter, gtol, ftol, coarse=None):
         # no decrease worth a step left: the last accepted step gained less than ftol, or the
         # model predicts less (after a rejected step has raised the damping: a plateau of the
         # flights' integration noise)
-        small_pred = (pred <= ftol * f_now) | (better & ~c["first"] & (f_old - f_new <= ftol * f_old))
+        ft = jnp.where(c["coarse"], max(ftol, _COARSE_FTOL), ftol)  # the coarse flights' own floor
+        small_pred = (pred <= ft * f_now) | (better & ~c["first"] & (f_old - f_new <= ft * f_old))
         small_grad = jnp.max(jnp.abs(g)) / n < gtol
         small_step = jnp.max(jnp.abs(step)) < _step_tol(z) * (1 + jnp.max(jnp.abs(z)))
         failed_start = c["first"] & ~better
@@ -374,8 +376,9 @@ def _run_lm(problem, z0, data, max_iter, gtol, ftol, coarse=None):
             z=z,
             r=r,
             jac=jac,
-            lam=lam,
-            nu=nu,
+            # a coarse plateau may have raised the damping: near the answer, Gauss-Newton again
+            lam=jnp.where(switch, jnp.minimum(lam, 1e-3), lam),
+            nu=jnp.where(switch, 2.0, nu),
             pred=jnp.maximum(pred, jnp.finfo(dt).tiny),
             k=c["k"] + 1,
             hist=c["hist"].at[c["k"]].set(f_now),
@@ -478,7 +481,8 @@ def _run_lm_lanes(problem, z0, data, max_iter, gtol, ftol, coarse=None):
         # no decrease worth a step left: the last accepted step gained less than ftol, or the
         # model predicts less (after a rejected step has raised the damping: a plateau of the
         # flights' integration noise)
-        small_pred = (pred <= ftol * f_now) | (better & ~c["first"] & (f_old - f_new <= ftol * f_old))
+        ft = jnp.where(c["coarse"], max(ftol, _COARSE_FTOL), ftol)  # as in _run_lm
+        small_pred = (pred <= ft * f_now) | (better & ~c["first"] & (f_old - f_new <= ft * f_old))
         small_grad = jnp.max(jnp.abs(g), axis=1) / n < gtol
         small_step = jnp.max(jnp.abs(step), axis=1) < _step_tol(z) * (1 + jnp.max(jnp.abs(z), axis=1))
         failed_start = c["first"] & ~better
@@ -493,8 +497,8 @@ def _run_lm_lanes(problem, z0, data, max_iter, gtol, ftol, coarse=None):
             z=z,
             r=r,
             jac=jac,
-            lam=lam,
-            nu=nu,
+            lam=jnp.where(switch, jnp.minimum(lam, 1e-3), lam),  # as in _run_lm
+            nu=jnp.where(switch, 2.0, nu),
             pred=jnp.maximum(pred, jnp.finfo(dt).tiny),
             k=c["k"] + 1,
             kb=c["kb"] + live,
@@ -575,9 +579,14 @@ def _step_tol(z) -> float:
 
 
 # the relative tolerance of the Levenberg-Marquardt fit's first iterations on the fused engine:
-# KenCarp4 at 3e-5 / 3e-8 keeps final positions within 1e-7 of a Dopri8 reference on the
-# paper's flights (BENCHMARKS.md) in a third of the steps of 1e-6 / 1e-9
-_COARSE_RTOL = 3e-5
+# KenCarp4 at 1e-4 / 1e-7 flies the paper's flight (tau 3000) in 333 steps against 3120 at
+# 1e-6 / 1e-9, its final position within 4e-6 of a Dopri5 1e-12 reference (2e-3 l, far below
+# any tracking noise), enough to get near the answer; at 3e-4 (1.7e-5) the coarse iterations
+# wander on the integration error and the fit took 23-53 iterations instead of 23 (BENCHMARKS.md)
+_COARSE_RTOL = 1e-4
+# and the relative decrease of the objective below which its coarse iterations stop: finer
+# gains are the fine iterations' work (on the coarse flights they chase integration error)
+_COARSE_FTOL = 1e-9
 
 
 def _coarse_factor(problem) -> float | None:
@@ -834,12 +843,11 @@ def fit(
         rtol: the flights' relative tolerance; the flights' integration defaults as
             everywhere (1e-6, 1e-9, 200,000 steps, KenCarp4 in float64;
             :class:`jaxboom.Integrator`). With ``optimizer="lm"`` on the fused engine the
-            first iterations fly at ``rtol=3e-5`` and ``atol`` scaled alike (which keep final
-            positions within 1e-7 relative of a Dopri8 reference on the paper's flights) and,
-            once they have converged, the fit goes on at these tolerances to its answer, so the
-            estimates and their Jacobian are those of ``rtol`` (``BENCHMARKS.md``). Passing
-            ``rtol=3e-5, atol=3e-8`` yourself skips the fine iterations (same estimates to 0.01
-            standard errors on the paper's flights).
+            first iterations fly at ``rtol=1e-4`` and ``atol`` scaled alike (a tenth of the
+            steps; the paper's flight within 4e-6 of a tight reference) and, once they have
+            converged, the fit goes on at these tolerances to its answer, so the estimates and
+            their Jacobian are those of ``rtol`` (``BENCHMARKS.md``). A looser ``rtol`` than
+            1e-4 skips the coarse iterations.
         atol: the flights' absolute tolerance (default 1e-9 in float64).
         max_steps: the flights' step limit (default 200,000).
         method: the engine's method (default ``"kencarp4"``; see :func:`jaxboom.simulate_fast`).
