@@ -159,13 +159,23 @@ def test_induced_velocity_solves_the_momentum_equation(cross):
     assert np.all(np.asarray(v * F[2]) >= 0)  # momentum theory: v has the sign of the thrust
 
 
-def test_induced_velocity_derivative_is_the_implicit_functions(cross):
+def test_induced_velocity_derivative_is_the_implicit_functions():
     """Regression: the tangent of the inflow came from differentiating the iterations, and so
     depended on their number with the primal already converged (a secant slope's derivative is a
     difference quotient of nearly equal loads; through a whole flight the catch point's JVP
     moved by 0.6% between 5 and 12 iterations). Now it is the implicit function theorem's: the
-    same for 5 and 12 iterations, and equal to central differences of a converged solve."""
-    vb, w = _random_states(64)
+    same for 5 and 12 iterations, and equal to central differences of a converged solve.
+
+    On the C2 polar, with its own random states: with the table's linear interpolation a state
+    whose element sits within the difference step of a table node has a kink inside it (seen
+    once in 64 states, depending on which tests drew from the module's stream before)."""
+    cross = jb.Boomerang.from_blades(
+        n_blades=4, length=0.25, chord=0.05, mass=0.12, coning=3.0, pitch=2.0,
+        polar=jb.naca0012(interpolation="smooth"),
+    )  # fmt: skip
+    rng = np.random.default_rng(161)
+    vb = jnp.asarray(rng.normal(size=(64, 3)) * 25.0 / math.sqrt(3))
+    w = jnp.asarray(rng.normal(size=(64, 3)) * np.array([3.0, 3.0, 70.0]))
     vb = vb.at[:, 2].mul(0.2)
 
     def v_of(m, s):  # inflow along a direction in (vb, omega, rho)
