@@ -105,7 +105,10 @@ def _step_explicit_rolled(tab: Explicit, f, Ya, t, h, F, fresh):
         A[i + 1, : len(row)] = row
     A = jnp.asarray(A, Ya.dtype)
     c = jnp.asarray((0.0,) + tuple(tab.c), Ya.dtype)
-    ks = jnp.zeros((s,) + Ya.shape, Ya.dtype).at[0].set(F)
+    ks = jnp.zeros((s,) + Ya.shape, Ya.dtype)
+    carried = tab.fsal and F is not None
+    if carried:
+        ks = ks.at[0].set(F)
 
     def weighted(w, ks):
         """sum_j w_j ks_j, term by term in stage order: elementwise, so every lane rounds alike
@@ -120,7 +123,7 @@ def _step_explicit_rolled(tab: Explicit, f, Ya, t, h, F, fresh):
         z = jnp.where(i == 0, Ya, Ya + h * weighted(A[i], ks))
         return ks.at[i].set(f(z, t + c[i] * h))
 
-    first = jnp.where(jnp.all(fresh), 1, 0) if tab.fsal else 0
+    first = jnp.where(jnp.all(fresh), 1, 0) if carried else 0
     ks = jax.lax.fori_loop(first, s, stage, ks)
     k0 = ks[0]
     if tab.fsal:  # the last row of a is b: y1 is the last stage's point and f(y1) its slope
