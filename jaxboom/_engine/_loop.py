@@ -111,9 +111,10 @@ def _step_explicit_rolled(tab: Explicit, f, Ya, t, h, F, fresh):
         ks = ks.at[0].set(F)
 
     def weighted(w, ks):
-        """sum_j w_j ks_j, term by term in stage order: elementwise, so every lane rounds alike
-        whatever the number of lanes (a dot product's summation order may depend on it, and a
-        flight would then take other steps in a group than alone)."""
+        """sum_j w_j ks_j, term by term in stage order, as the unrolled step sums (a dot
+        product's summation order is XLA's choice). XLA may still round f itself differently at
+        another vector width: a flight can take a few other steps in a batch than alone
+        (measured: 807 and 811 of a body flight at rtol 1e-6, alone and in 3 lanes)."""
         acc = w[0] * ks[0]
         for j in range(1, s):
             acc = acc + w[j] * ks[j]
