@@ -87,12 +87,13 @@ def test_fast_catch_design_improves_the_catch_time_and_keeps_returning(fast):
 def test_metric_jacobian_matches_central_differences(case):
     """Forward-mode d(catch time, catch point, range)/ds against central differences in s.
 
-    At rtol 1e-6 the difference quotient carries the adaptive steps' noise (a catch point moves
-    ~80 m per unit of s): it settles at h = 1e-3, where the two agree to a few percent of each
-    column's size (measured: 0.1-3% for the positions; the catch time 5.8% on jax 0.8.1, whose
-    difference quotients at h = 3e-4 to 1e-2 give 0.45-0.51 s against forward mode's 0.36 s:
-    the inflow solve's roughness, docs/aim_and_design.md). A wrong term or a lost chain-rule
-    factor is off by far more.
+    Checked at rtol 1e-8, where the discrete flight map is smooth enough for both to be the
+    derivative. At the design's default rtol 1e-6 the forward-mode derivative is that of the
+    adaptive discrete map, which differs from the flight's by up to 7% of a column (catch y per
+    unit of pitch: 27.97 against 26.17 at 1e-8, measured on jax 0.8.1), and difference quotients
+    there carry the step sequence's noise (3% at h = 1e-3, 6% at 3e-4). At 1e-8 the two agree to
+    0.7% of each column's size, and the difference quotients at h = 1e-3 and 3e-4 to 0.5%
+    (measured); the bound is 2%. A wrong term or a lost chain-rule factor is off by far more.
     """
     from jaxboom import _design
 
@@ -106,10 +107,11 @@ def test_metric_jacobian_matches_central_differences(case):
 
     _design._metrics_and_jac = spy
     try:
-        jb.design(case, objective="fast_catch", free=FREE, steps=1, min_height=0.5)
+        jb.design(case, objective="fast_catch", free=FREE, steps=1, min_height=0.5, rtol=1e-8, atol=1e-11)
     finally:
         _design._metrics_and_jac = real
     prob, s0 = held["prob"], held["s"]
+    assert (prob.integrator.rtol, prob.integrator.atol) == (1e-8, 1e-11)
     _, _, jac = real(prob, s0)
     h = 1e-3
     fds = []
@@ -121,10 +123,9 @@ def test_metric_jacobian_matches_central_differences(case):
         jk = np.asarray(jac[0, :, k])
         pos = max(abs(fd[1]), abs(fd[2]), abs(fd[4]))  # catch x, catch y, range: m per unit s
         for i in (1, 2, 4):
-            assert abs(jk[i] - fd[i]) <= 0.05 * pos, (k, i, jk[i], fd[i])
-        # catch time, s per unit s: dt_c = -dz / v_z at a shallow descent amplifies the noise;
-        # measured 5.8% of the scale on jax 0.8.1 (the lowest supported), less on 0.10.2
-        assert abs(jk[0] - fd[0]) <= 0.08 * t_scale, (k, jk[0], fd[0])
+            assert abs(jk[i] - fd[i]) <= 0.02 * pos, (k, i, jk[i], fd[i])
+        # catch time, s per unit s (dt_c = -dz / v_z: the shallow descent amplifies errors)
+        assert abs(jk[0] - fd[0]) <= 0.02 * t_scale, (k, jk[0], fd[0])
 
 
 def test_a_custom_objective_is_the_builtin_when_it_says_the_same(fast, case):
