@@ -248,7 +248,8 @@ def aim(
         t_max: s, the longest flight.
         tol: catch error (m) that counts as converged.
         max_iter: the most flights the Levenberg-Marquardt solve may fly (each trial point is one
-            flight with its forward-mode Jacobian; a rejected trial counts).
+            flight with its forward-mode Jacobian; a rejected trial counts), and at least one
+            at the flights' own tolerance at the end.
         scan: when the first guess misses the catch point by more than 1 m (or never comes down
             through catch height), fly this many throws around it first, in one batched call,
             and start the solve from the one that passes nearest, then (if that solve has not
@@ -279,7 +280,12 @@ def aim(
     When the first guess misses by more than 1 m, ``scan`` throws around it are flown first and
     the solve starts from the nearest. The free variables move inside their bounds through
     x = lo + (hi - lo) (1 - cos(pi s)) / 2 of an unbounded s; Levenberg-Marquardt (Marquardt
-    scaling, host-side) solves in s with forward-mode Jacobians through the flight.
+    scaling, host-side) solves in s with forward-mode Jacobians through the flight. Where
+    ``rtol`` is tighter than :data:`COARSE_RTOL` (1e-4), the solve flies at that tolerance
+    until it converges and then goes on at ``rtol`` from there (usually one or two flights),
+    and the scan's flights, which only rank throws, run at :data:`SCAN_RTOL` (1e-3): the
+    tolerance is a traced factor, so this costs no compilation. Answer, residual and table are
+    those of the flights at ``rtol``.
 
     Returns:
         An :class:`AimResult`. It never raises for a throw that does not come back: ``returned``
@@ -352,18 +358,28 @@ def aim(
         target=target,
         ts=ts,
         wind=None if wind is None else jnp.asarray(wind, jnp.result_type(float)),
+        tol_factor=jnp.asarray(1.0, jnp.result_type(float)),
         free=free,
         t_max=float(t_max),
         integrator=opts,
         catch_height=float(catch_height),
     )
-    first = _evaluate(prob, s0)
+    # coarse, then fine: the solve's flights at rtol COARSE_RTOL (same compilation: the factor
+    # is traced) until they converge, then on at the flights' own tolerance from there; the
+    # scan only ranks its throws, at SCAN_RTOL
+    coarse = prob.loosened(COARSE_RTOL)
+    first = _evaluate(coarse, s0)
     if not first.finite:
         raise ValueError("aim: the first guess gives a non-finite flight; check the model and the throw")
     starts, n_scanned = [first], 0
     if scan and not (first.found and np.linalg.norm(first.xy - np.asarray(target)) < 1.0):
-        starts, n_scanned = _scan_starts(prob, first, box, int(scan)), int(scan)
-    ev, n_evals = _multistart(prob, starts, int(max_iter), float(tol))
+        starts, n_scanned = _scan_starts(prob.loosened(SCAN_RTOL), first, box, int(scan)), int(scan)
+    ev, n_evals = _multistart(coarse, starts, int(max_iter), float(tol))
+    if float(coarse.tol_factor) != 1.0:  # finish on the fine flights (at least one)
+        fine = _evaluate(prob, ev.s)
+        if fine.finite:
+            ev, n_fine = _levenberg_marquardt(prob, fine, max(int(max_iter) - n_evals - 1, 0), float(tol))
+            n_evals += 1 + n_fine
     x = np.asarray(ev.x)
     r = ev.xy - np.asarray(target)
     err = float(np.linalg.norm(r))
@@ -397,7 +413,7 @@ def _table(prob: _Problem, aimed: Throw, cols: tuple) -> np.ndarray:
     by one flight with that many tangents (``_catch_and_jac`` on a problem whose free variables
     are ``cols``; its box is centred on the throw, so s = 1/2 maps to it)."""
     x = jnp.asarray([float(getattr(aimed, k)) for k in cols])
-    full = dataclasses.replace(prob, lo=x - 1.0, hi=x + 1.0, free=cols)
+    full = dataclasses.replace(prob, lo=x - 1.0, hi=x + 1.0, free=cols, tol_factor=jnp.ones_like(prob.tol_factor))
     out = _catch_and_jac(full, jnp.full(len(cols), 0.5))
     return np.asarray(out[4])
 
@@ -474,6 +490,11 @@ SCAN_SPREAD = {
 
 #: starts the solve tries after a scan (the nearest throws first), and its flights per start
 N_STARTS, FLIGHTS_PER_START = 4, 8
+
+#: the relative tolerance of the scan's flights (they only rank throws: the catch point of the
+#: ``quad`` moves by 2-7 cm from rtol 1e-6 to 1e-3, measured) and of the solve's coarse phase
+#: (1-2 cm), where the flights' own ``rtol`` is tighter; the solve finishes at its own
+SCAN_RTOL, COARSE_RTOL = 1e-3, 1e-4
 
 
 def _scan_starts(prob, first: _Evaluation, box: dict, n: int) -> list:
@@ -570,6 +591,7 @@ class _Problem(eqx.Module):
     target: jax.Array
     ts: jax.Array
     wind: jax.Array | None
+    tol_factor: jax.Array  # multiplies the integrator's rtol and atol (traced: one compilation)
     free: tuple = eqx.field(static=True)
     t_max: float = eqx.field(static=True)
     integrator: Integrator = eqx.field(static=True)
@@ -577,6 +599,11 @@ class _Problem(eqx.Module):
 
     def to_x(self, s):
         return box_x(self.lo, self.hi, s)
+
+    def loosened(self, rtol: float) -> "_Problem":
+        """The same problem with its flights at ``rtol`` (atol scaled alike), if that is looser."""
+        k = max(1.0, float(rtol) / float(self.integrator.rtol))
+        return dataclasses.replace(self, tol_factor=jnp.asarray(k, self.tol_factor.dtype))
 
 
 @eqx.filter_jit
@@ -589,7 +616,16 @@ def _catch_and_jac(prob: _Problem, s):
 
     def f(x_):
         th = prob.throw.replace(**{k: x_[i] for i, k in enumerate(prob.free)})
-        fl = fly(prob.model, th, prob.t_max, ts=prob.ts, wind=prob.wind, integrator=prob.integrator, devices=1)
+        fl = fly(
+            prob.model,
+            th,
+            prob.t_max,
+            ts=prob.ts,
+            wind=prob.wind,
+            integrator=prob.integrator,
+            devices=1,
+            tol_factor=prob.tol_factor,
+        )
         xy, tc, found = catch_point(fl.t, fl.position, fl.reached, prob.catch_height, fl.state.velocity)
         r3, _ = closest_approach(fl.t, fl.position, fl.reached, prob.target, prob.catch_height)
         return (r3, xy), (r3, xy, tc, found)
@@ -606,7 +642,10 @@ def _scan_miss(prob: _Problem, X):
 
     th = prob.throw.replace(**{k: X[:, i] for i, k in enumerate(prob.free)})
     th = Throw(*(jnp.broadcast_to(v, X.shape[:1]) for v in th))
-    fl = fly(prob.model, th, prob.t_max, ts=prob.ts, wind=prob.wind, integrator=prob.integrator, devices=1)
+    fl = fly(
+        prob.model, th, prob.t_max, ts=prob.ts, wind=prob.wind, integrator=prob.integrator, devices=1,
+        tol_factor=prob.tol_factor,
+    )
     r3 = jax.vmap(lambda p, r: closest_approach(prob.ts, p, r, prob.target, prob.catch_height)[0])(
         fl.position, fl.reached
     )

@@ -143,6 +143,7 @@ def fly(
     metrics: bool = False,
     integrator: Integrator | None = None,
     derivatives: str = "ind",
+    tol_factor=None,
 ) -> Flight:
     """Fly a body model (:class:`jaxboom.models.BladeElement`) from a release, to ``t_max`` seconds.
 
@@ -177,6 +178,9 @@ def fly(
             ``jax.jvp``/``jax.jacfwd`` differentiate the flight, as in
             :func:`jaxboom.simulate_fast`. A tangent of the model's own arrays (its geometry)
             always takes ``"ad"``.
+        tol_factor: multiplies ``rtol`` and ``atol``: a positive scalar or (B,) per flight
+            (default 1). An array, so calls that differ only in it share one compilation (as in
+            :func:`jaxboom.simulate_fast`).
 
     Returns:
         A :class:`Flight`. Pure JAX: forward-mode derivatives (``jax.jvp``/``jax.jacfwd``)
@@ -198,7 +202,7 @@ def fly(
         >>> round(float(flight.final.spin), 2)   # rev/s
         11.1
     """
-    from ._fused import SAVE_MODES, check_derivatives, check_ts, check_wind
+    from ._fused import SAVE_MODES, check_derivatives, check_ts, check_wind, tol_factor_array
 
     if not hasattr(model, "rates"):
         raise TypeError(f"fly: model must be a body model (e.g. models.BladeElement), got {type(model).__name__}")
@@ -260,7 +264,8 @@ def fly(
     ft = jnp.result_type(float)
     dt0_a = None if dt0 is None else jnp.asarray(dt0, ft)
     ts_a = None if ts is None else jnp.asarray(ts)
-    res = solve_body(model, state0, jnp.asarray(0.0, ft), jnp.asarray(t_max, ft), ts_a, wind_a, dt0_a, n, cfg)
+    k = tol_factor_array("fly", tol_factor, n)
+    res = solve_body(model, state0, jnp.asarray(0.0, ft), jnp.asarray(t_max, ft), ts_a, wind_a, dt0_a, n, cfg, k)
     return _flight(res, ts, n, batched, cfg)
 
 

@@ -129,6 +129,18 @@ def _check(params, state0, t1, t0, method, rtol, atol, lanes, devices, max_steps
     return resolved
 
 
+def tol_factor_array(who: str, tol_factor, n: int):
+    """``tol_factor`` (None, a scalar or (n,)) checked and as an array: always an array, so that
+    calls with and without a factor, or with another one, share one compilation."""
+    if tol_factor is not None:
+        if np.ndim(tol_factor) not in (0, 1) or (np.ndim(tol_factor) == 1 and np.shape(tol_factor)[0] != n):
+            shape = np.shape(tol_factor)
+            raise ValueError(f"{who}: tol_factor must be a scalar or have shape ({n},), got {shape}")
+        if is_concrete(tol_factor) and not np.all(np.isfinite(tol_factor) & (np.asarray(tol_factor) > 0)):
+            raise ValueError(f"{who}: tol_factor must be finite and > 0")
+    return jnp.asarray(1.0 if tol_factor is None else tol_factor, jnp.result_type(float))
+
+
 def simulate_fast(
     params: Params,
     state0: State,
@@ -290,14 +302,7 @@ def simulate_fast(
     t0_a, t1_a = jnp.asarray(t0, ft), jnp.asarray(t1, ft)
     dt0_a = None if dt0 is None else jnp.asarray(dt0, ft)
     ts_a = None if ts is None else jnp.asarray(ts)
-    if tol_factor is not None:
-        if np.ndim(tol_factor) not in (0, 1) or (np.ndim(tol_factor) == 1 and np.shape(tol_factor)[0] != n):
-            shape = np.shape(tol_factor)
-            raise ValueError(f"simulate_fast: tol_factor must be a scalar or have shape ({n},), got {shape}")
-        if is_concrete(tol_factor) and not np.all(np.isfinite(tol_factor) & (np.asarray(tol_factor) > 0)):
-            raise ValueError("simulate_fast: tol_factor must be finite and > 0")
-    # always an array: calls with and without a factor, or with another one, share a compilation
-    tol_factor = jnp.asarray(1.0 if tol_factor is None else tol_factor, ft)
+    tol_factor = tol_factor_array("simulate_fast", tol_factor, n)
     res = solve(resolved, params, state0, t0_a, t1_a, ts_a, wind_a, dt0_a, n, cfg, tol_factor)
     return _trajectory(res, ts, n, batched, has_gamma, cfg)
 

@@ -66,6 +66,39 @@ def test_tolerance_table_matches_central_differences(case, aimed):
         assert aimed.tolerance[k][2] == pytest.approx(np.hypot(*aimed.jacobian[:, i]))
 
 
+def test_aim_solves_on_coarse_flights_and_finishes_on_its_own_tolerance(case, monkeypatch):
+    """The solve's first flights run at rtol COARSE_RTOL (the factor is traced: no new
+    compilation), the last at the flights' own rtol, and the answer is that fine flight's: flown
+    again at rtol 1e-6 its catch error is the reported one (a coarse flight's catch point lies
+    6-15 mm from the fine one here, measured)."""
+    import jaxboom._aim as A
+
+    seen = []
+    real = A._evaluate
+
+    def spy(prob, s):
+        seen.append(float(prob.tol_factor))
+        return real(prob, s)
+
+    monkeypatch.setattr(A, "_evaluate", spy)
+    r = aim_result(case, case.throw.replace(speed=float(case.throw.speed) * 1.03))
+    k = A.COARSE_RTOL / 1e-6
+    assert seen[0] == pytest.approx(k) and seen[-1] == 1.0, seen
+    assert all(x == pytest.approx(k) or x == 1.0 for x in seen), seen
+    assert r.iterations == len(seen) and r.converged
+    ts = np.linspace(0, case.t_max, int(round(case.t_max / 0.01)) + 1)
+    f = jb.fly(case.model, r.throw, case.t_max, ts=ts)
+    xy = np.asarray(catch_point(f.t, f.position, f.reached, 1.5, f.state.velocity)[0])
+    assert np.linalg.norm(xy) == pytest.approx(r.error_m, abs=1e-3)
+    # jb.fly's tol_factor is the looser tolerance (same steps), and is refused when not > 0
+    loose = jb.fly(case.model, r.throw, case.t_max, ts=ts, tol_factor=k)
+    ref = jb.fly(case.model, r.throw, case.t_max, ts=ts, rtol=1e-6 * k, atol=1e-6 * k)
+    assert int(loose.n_steps) == int(ref.n_steps) < int(f.n_steps) / 2
+    np.testing.assert_allclose(np.asarray(loose.position), np.asarray(ref.position), rtol=1e-12)
+    with pytest.raises(ValueError, match="tol_factor"):
+        jb.fly(case.model, r.throw, case.t_max, ts=ts, tol_factor=-1.0)
+
+
 def test_no_throw_in_the_bounds_comes_back(case):
     """Bounds that keep the throw far too slow: it says so and returns the closest one."""
     t = case.throw.replace(speed=8.0)
