@@ -492,8 +492,8 @@ SCAN_SPREAD = {
 N_STARTS, FLIGHTS_PER_START = 4, 8
 
 #: the relative tolerance of the scan's flights (they only rank throws: the catch point of the
-#: ``quad`` moves by 2-7 cm from rtol 1e-6 to 1e-3, measured) and of the solve's coarse phase
-#: (1-2 cm), where the flights' own ``rtol`` is tighter; the solve finishes at its own
+#: ``quad`` moves by 3-15 cm from rtol 1e-6 to 1e-3, measured) and of the solve's coarse phase
+#: (1-14 mm), where the flights' own ``rtol`` is tighter; the solve finishes at its own
 SCAN_RTOL, COARSE_RTOL = 1e-3, 1e-4
 
 
