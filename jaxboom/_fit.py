@@ -988,13 +988,22 @@ def _setup_and_run(name, params0, state0, ts, positions, batch, o: _FitOptions):
     if batch is not None and not np.all(np.isfinite(batch)):
         raise ValueError(f"{name}: observed positions must be finite")
     sim = (o.model, o.rtol, o.atol, o.max_steps, o.engine, o.method)
-    _check_start(params0, s0, ts_a, t1, *sim)
+    # The starting flight must cover every observation (_check_start, a flight of its own, with
+    # its own compilation: 3.3 s of a first fit's 11.2 s, measured). Levenberg-Marquardt flies
+    # the start first and stops there, not converged, when its residuals are not finite (the
+    # saves past a flight's end are inf), so for it the check runs only after a fit that did
+    # not converge, to say why; a bad start still raises the same error.
+    lazy = o.optimizer == "lm"
+    if not lazy:
+        _check_start(params0, s0, ts_a, t1, *sim)
     problem, theta0 = _build_problem(params0, fields, *sim)
     z0 = _to_z(theta0, problem.kinds, theta0)
     obs = jnp.asarray(pos) if batch is None else jnp.asarray(batch.reshape((batch.shape[0],) + pos.shape))
     data = (_numeric(params0), s0, jnp.asarray(ts_a), obs, jnp.asarray(weight), theta0, jnp.asarray(t1))
     core = _core_jit if batch is None else _core_batch_jit
     out = jax.device_get(core(problem, o.optimizer, o.max_iter, o.gtol, o.ftol, o.sigma is not None, z0, data))
+    if lazy and not np.all(out["converged"]):
+        _check_start(params0, s0, ts_a, t1, *sim)
     return _result(params0, fields, out, o.optimizer)
 
 

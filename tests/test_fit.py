@@ -42,9 +42,16 @@ def test_recovery_lbfgs(fit_lbfgs):
     np.testing.assert_allclose(np.diag(r.correlation), 1.0, atol=1e-12)
 
 
-def test_lm_reaches_the_same_optimum(observed, fit_lbfgs):
+def test_lm_reaches_the_same_optimum(observed, fit_lbfgs, monkeypatch):
+    import jaxboom._fit as F
+
+    checks = []
+    monkeypatch.setattr(F, "_check_start", lambda *a: checks.append(a))
     r = jb.fit(START, S, TS, observed, optimizer="lm")
     assert bool(r.converged), r.message
+    # a converged LM fit flies no separate check of its start (one compilation fewer; a bad
+    # start stops LM unconverged, and then the check says why: the test below)
+    assert checks == []
     for f in TRUTH:
         a, b = float(getattr(r.params, f)), float(getattr(fit_lbfgs.params, f))
         assert abs(a - b) < 1e-3 * float(fit_lbfgs.stderr[f]), (f, a, b)
