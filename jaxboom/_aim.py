@@ -377,9 +377,10 @@ def aim(
     ev, n_evals = _multistart(coarse, starts, int(max_iter), float(tol))
     if float(coarse.tol_factor) != 1.0:  # finish on the fine flights (at least one)
         fine = _evaluate(prob, ev.s)
-        if fine.finite:
-            ev, n_fine = _levenberg_marquardt(prob, fine, max(int(max_iter) - n_evals - 1, 0), float(tol))
-            n_evals += 1 + n_fine
+        n_evals += 1
+        if fine.finite:  # (a fine flight that is not finite where the coarse one was: keep that)
+            ev, n_fine = _levenberg_marquardt(prob, fine, max(int(max_iter) - n_evals, 0), float(tol))
+            n_evals += n_fine
     x = np.asarray(ev.x)
     r = ev.xy - np.asarray(target)
     err = float(np.linalg.norm(r))
@@ -600,7 +601,7 @@ class _Problem(eqx.Module):
     def to_x(self, s):
         return box_x(self.lo, self.hi, s)
 
-    def loosened(self, rtol: float) -> "_Problem":
+    def loosened(self, rtol: float) -> _Problem:
         """The same problem with its flights at ``rtol`` (atol scaled alike), if that is looser."""
         k = max(1.0, float(rtol) / float(self.integrator.rtol))
         return dataclasses.replace(self, tol_factor=jnp.asarray(k, self.tol_factor.dtype))
@@ -643,7 +644,13 @@ def _scan_miss(prob: _Problem, X):
     th = prob.throw.replace(**{k: X[:, i] for i, k in enumerate(prob.free)})
     th = Throw(*(jnp.broadcast_to(v, X.shape[:1]) for v in th))
     fl = fly(
-        prob.model, th, prob.t_max, ts=prob.ts, wind=prob.wind, integrator=prob.integrator, devices=1,
+        prob.model,
+        th,
+        prob.t_max,
+        ts=prob.ts,
+        wind=prob.wind,
+        integrator=prob.integrator,
+        devices=1,
         tol_factor=prob.tol_factor,
     )
     r3 = jax.vmap(lambda p, r: closest_approach(prob.ts, p, r, prob.target, prob.catch_height)[0])(
