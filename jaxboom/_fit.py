@@ -754,6 +754,18 @@ def _check_start(params0, s0, ts, t1, model, rtol, atol, max_steps, engine="fuse
             )
 
 
+def _refuse_bad_start(params0, s0, t1, model, rtol, atol, max_steps, engine="fused", method="kencarp4"):
+    """What :func:`_check_start`'s flight would refuse before flying (simulate_fast's argument
+    checks, a launch on the ground), for a start that is checked lazily: bad input fails as
+    early as before, and nothing flies."""
+    from ._fused import _check
+
+    _check(params0, s0, t1, 0.0, method, rtol, atol, 8, 1, max_steps, model, "clip", 0.0)
+    x1 = np.asarray(s0.X1)
+    if np.any(x1 <= 0):
+        raise ValueError(f"fit: State.X1 must be > 0 (the launch height), got {x1.min():g}: it starts on the ground")
+
+
 def _build_problem(
     params0, fit_fields, model, rtol, atol, max_steps, engine="fused", method="kencarp4", derivatives="ind"
 ):
@@ -993,8 +1005,10 @@ def _setup_and_run(name, params0, state0, ts, positions, batch, o: _FitOptions):
     # the start first and stops there, not converged, when its residuals are not finite (the
     # saves past a flight's end are inf), so for it the check runs only after a fit that did
     # not converge, to say why; a bad start still raises the same error.
-    lazy = o.optimizer == "lm"
-    if not lazy:
+    lazy = o.optimizer == "lm" and o.engine == "fused"
+    if lazy:
+        _refuse_bad_start(params0, s0, t1, *sim)
+    else:
         _check_start(params0, s0, ts_a, t1, *sim)
     problem, theta0 = _build_problem(params0, fields, *sim)
     z0 = _to_z(theta0, problem.kinds, theta0)
