@@ -601,6 +601,21 @@ class _Problem(eqx.Module):
     def to_x(self, s):
         return box_x(self.lo, self.hi, s)
 
+    def fly(self, throw: Throw):
+        """The problem's flight(s) of ``throw``: dense saves at ``ts``, its integrator and tolerance factor."""
+        from ._fly import fly
+
+        return fly(
+            self.model,
+            throw,
+            self.t_max,
+            ts=self.ts,
+            wind=self.wind,
+            integrator=self.integrator,
+            devices=1,
+            tol_factor=self.tol_factor,
+        )
+
     def loosened(self, rtol: float) -> _Problem:
         """The same problem with its flights at ``rtol`` (atol scaled alike), if that is looser."""
         k = max(1.0, float(rtol) / float(self.integrator.rtol))
@@ -613,20 +628,9 @@ def _catch_and_jac(prob: _Problem, s):
     Jacobians in the release variables x (natural units), in one pass of k tangents."""
     x = prob.to_x(s)
 
-    from ._fly import fly
-
     def f(x_):
         th = prob.throw.replace(**{k: x_[i] for i, k in enumerate(prob.free)})
-        fl = fly(
-            prob.model,
-            th,
-            prob.t_max,
-            ts=prob.ts,
-            wind=prob.wind,
-            integrator=prob.integrator,
-            devices=1,
-            tol_factor=prob.tol_factor,
-        )
+        fl = prob.fly(th)
         xy, tc, found = catch_point(fl.t, fl.position, fl.reached, prob.catch_height, fl.state.velocity)
         r3, _ = closest_approach(fl.t, fl.position, fl.reached, prob.target, prob.catch_height)
         return (r3, xy), (r3, xy, tc, found)
@@ -639,20 +643,10 @@ def _catch_and_jac(prob: _Problem, s):
 def _scan_miss(prob: _Problem, X):
     """(n,) m: how near each of n throws (rows of X, natural units) passes the catch point on the
     way back, all flown in one batched call."""
-    from ._fly import fly
 
     th = prob.throw.replace(**{k: X[:, i] for i, k in enumerate(prob.free)})
     th = Throw(*(jnp.broadcast_to(v, X.shape[:1]) for v in th))
-    fl = fly(
-        prob.model,
-        th,
-        prob.t_max,
-        ts=prob.ts,
-        wind=prob.wind,
-        integrator=prob.integrator,
-        devices=1,
-        tol_factor=prob.tol_factor,
-    )
+    fl = prob.fly(th)
     r3 = jax.vmap(lambda p, r: closest_approach(prob.ts, p, r, prob.target, prob.catch_height)[0])(
         fl.position, fl.reached
     )
