@@ -68,7 +68,7 @@ def run(n, chunk, devices, visible, engine="fused", rtol=3e-5, atol=3e-8, preset
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--sizes", type=int, nargs="+", default=[20_000, 100_000])
-    ap.add_argument("--shard-sizes", type=int, nargs="+", default=[16384])
+    ap.add_argument("--shard-sizes", type=int, nargs="*", default=[16384])
     ap.add_argument("--chunk", type=int, default=8192)
     ap.add_argument("--engine", default="fused", choices=["fused", "diffrax"])
     ap.add_argument("--rtol", type=float, default=3e-5)

@@ -153,7 +153,7 @@ def simulate_fast(
     atol: float | None = None,
     t0: float = 0.0,
     dt0=None,
-    lanes: int = 512,
+    lanes: int = 384,
     devices: int | None = None,
     max_steps: int | None = None,
     stop_at_ground: bool = True,
@@ -206,7 +206,8 @@ def simulate_fast(
         atol: absolute tolerance (default 1e-9 in float64, 1e-6 in float32).
         dt0: first step (default: Hairer's estimate per flight).
         lanes: flights advanced together per loop iteration (per device); pending flights
-            refill lanes as flights end. 256-1024 keeps the working set in cache.
+            refill lanes as flights end. 256-512 keeps the working set in cache (384: the
+            fastest for the averaged model on this 2-core machine, BENCHMARKS.md).
         devices: spread the batch over this many local JAX devices (CPU cores exposed with
             ``XLA_FLAGS=--xla_force_host_platform_device_count=N``), one independent loop
             each (default ``None``: all local devices).

@@ -13,7 +13,7 @@ A spec (a dict, or a TOML file for the CLI)::
     max_steps = 200000
     n_save = 201             # engine = "diffrax" only: saved samples per flight, for the metrics
     catch_radius = 5.0       # "came back" if the closest return is within this (units of l)
-    chunk_size = 8192
+    chunk_size = 8192        # at most this many rows per compiled chunk (the rows are split evenly)
     x64 = true               # float64 for the flights (a context: the caller's JAX config is untouched)
 
     [params]                 # any jaxboom.Params field; unspecified fields: Params.paper()
@@ -122,7 +122,7 @@ _DEFAULTS = dict(
     engine="fused",
     method="kencarp4",
     max_steps=DEFAULT_MAX_STEPS,
-    lanes=512,
+    lanes=384,
     preset=None,
 )
 _DISTS = {
@@ -292,6 +292,17 @@ def validate_spec(spec: dict) -> dict:
     out["throw"] = {k: _norm_dist(f"throw.{k}", v) for k, v in sorted(throw.items())}
     out["x64"] = bool(out["x64"])
     return out
+
+
+def _layout(spec) -> tuple[int, int]:
+    """``(chunks, rows per chunk)``: the fewest chunks of at most ``chunk_size`` rows, split evenly.
+
+    An even split keeps the last chunk full: each chunk is padded to the same compiled shape,
+    and padding rows fly like real ones (100,000 throws in chunks of 8192 padded the last 1,696
+    rows to 8,192; in 13 chunks of 7,693 the padding is 9 rows)."""
+    n_total = _total(spec)
+    n_chunks = max(1, math.ceil(n_total / spec["chunk_size"]))
+    return n_chunks, math.ceil(n_total / n_chunks)
 
 
 def _total(spec) -> int:
@@ -500,7 +511,7 @@ def run_chunk(spec_json: str, inputs: dict, n: int, n_devices: int = 1) -> dict:
     from ._compat import enable_x64
 
     spec = json.loads(spec_json)
-    size = int(math.ceil(spec["chunk_size"] / n_devices) * n_devices)
+    size = int(math.ceil(_layout(spec)[1] / n_devices) * n_devices)
     # float64 or not as the spec says, without touching the caller's global JAX configuration
     with enable_x64(spec["x64"]):
         P, S = _build(inputs, 0, n, size, spec["preset"])
@@ -614,7 +625,9 @@ def sweep(spec, out_dir="sweep_out", *, client=None, devices: int | None = None,
     out = pathlib.Path(out_dir)
     chunks_dir = out / "chunks"
     chunks_dir.mkdir(parents=True, exist_ok=True)
-    meta = {"spec": spec, "spec_sha256_16": digest, "versions": _versions()}
+    n_total = _total(spec)
+    n_chunks, cs = _layout(spec)
+    meta = {"spec": spec, "spec_sha256_16": digest, "rows_per_chunk": cs, "versions": _versions()}
     spec_file = out / "spec.json"
     if spec_file.exists():
         old = json.loads(spec_file.read_text())
@@ -622,11 +635,15 @@ def sweep(spec, out_dir="sweep_out", *, client=None, devices: int | None = None,
             raise ValueError(
                 f"sweep: {out} holds a different sweep (spec {old.get('spec_sha256_16')}); use another folder"
             )
+        # earlier folders (no rows_per_chunk) split the rows in chunks of chunk_size, the last one short
+        old_rows = old.get("rows_per_chunk", old["spec"]["chunk_size"])
+        if old_rows != cs:
+            raise ValueError(
+                f"sweep: {out} holds this sweep in chunks of {old_rows} rows (an older jaxboom), this one "
+                f"splits it in chunks of {cs}: finish it with that version or use another folder"
+            )
     else:
         spec_file.write_text(json.dumps(meta, indent=1))
-    n_total = _total(spec)
-    cs = spec["chunk_size"]
-    n_chunks = math.ceil(n_total / cs)
     todo = [i for i in range(n_chunks) if not (chunks_dir / f"chunk_{i:06d}.parquet").exists()]
     bar = None
     if progress:

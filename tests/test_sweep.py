@@ -186,6 +186,28 @@ def test_sweep_refuses_a_different_spec_in_the_same_folder(sweep_table):
         jb.sweep(dict(SPEC, seed=4), d, progress=False)
 
 
+def test_sweep_splits_the_rows_in_even_chunks(sweep_table, tmp_path):
+    """16 throws in chunks of at most 7: three chunks of 6, 6 and 4 rows (not 7, 7 and 2, whose
+    last chunk would fly 5 padding rows), and the same table as in chunks of 8."""
+    table, _ = sweep_table
+    got = jb.sweep(dict(SPEC, chunk_size=7), tmp_path / "even", progress=False)
+    import pyarrow.parquet as pq
+
+    rows = [pq.read_metadata(f).num_rows for f in sorted((tmp_path / "even" / "chunks").glob("chunk_*.parquet"))]
+    assert rows == [6, 6, 4]
+    assert json.loads((tmp_path / "even" / "spec.json").read_text())["rows_per_chunk"] == 6
+    for k in table:
+        np.testing.assert_allclose(np.asarray(got[k], float), np.asarray(table[k], float), rtol=1e-10, atol=1e-12, err_msg=k)
+    # a folder written with the former layout (chunks of chunk_size rows) is not resumed with this one
+    old = tmp_path / "old"
+    (old / "chunks").mkdir(parents=True)
+    meta = json.loads((tmp_path / "even" / "spec.json").read_text())
+    del meta["rows_per_chunk"]
+    (old / "spec.json").write_text(json.dumps(meta))
+    with pytest.raises(ValueError, match="in chunks of 7 rows .* chunks of 6"):
+        jb.sweep(dict(SPEC, chunk_size=7), old, progress=False)
+
+
 def test_sweep_on_dask_local_cluster(sweep_table, tmp_path):
     distributed = pytest.importorskip("distributed")
     table, _ = sweep_table
