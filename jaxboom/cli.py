@@ -16,17 +16,25 @@ Commands:
 
 Bad arguments exit with status 2 and a one-line message. :func:`main` runs the commands in
 float64 without changing the caller's global JAX configuration.
+
+**Compilation cache.** The ``jaxboom`` command (:func:`console`, not :func:`main` called from
+Python) keeps JAX's persistent compilation cache in ``~/.cache/jaxboom/jax``
+(``$XDG_CACHE_HOME/jaxboom/jax``), so a command run again with the same shapes and settings
+loads its compiled flights instead of compiling them: ``jaxboom aim --preset quad`` spends
+about 35 s of its first run in XLA's compiler (``BENCHMARKS.md``). ``JAXBOOM_COMPILATION_CACHE``
+names another folder, or ``off``; a ``JAX_COMPILATION_CACHE_DIR`` of your own wins over both.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import pathlib
 import sys
 import time
 
-__all__ = ["main"]
+__all__ = ["console", "main"]
 
 
 def _draw(plot, *args, **kwargs) -> bool:
@@ -750,5 +758,39 @@ def _fail(command: str, message) -> None:
     raise exc from None
 
 
+def compilation_cache_dir(environ=None) -> str | None:
+    """The folder the ``jaxboom`` command keeps JAX's persistent compilation cache in, or ``None``.
+
+    ``JAX_COMPILATION_CACHE_DIR`` if set (JAX reads it itself), else ``JAXBOOM_COMPILATION_CACHE``
+    (a folder, or ``off``/``0``/``false``/``none``), else ``$XDG_CACHE_HOME/jaxboom/jax`` (default
+    ``~/.cache/jaxboom/jax``)."""
+    env = os.environ if environ is None else environ
+    if env.get("JAX_COMPILATION_CACHE_DIR"):
+        return env["JAX_COMPILATION_CACHE_DIR"]
+    where = env.get("JAXBOOM_COMPILATION_CACHE", "")
+    if where.strip().lower() in ("off", "0", "false", "none"):
+        return None
+    if not where:
+        base = env.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+        where = os.path.join(base, "jaxboom", "jax")
+    return where
+
+
+def console() -> int:
+    """The ``jaxboom`` command: :func:`main` with JAX's persistent compilation cache on.
+
+    This process is the command's own, so it may configure JAX for itself: compiled programs
+    that took at least a second to compile are kept in :func:`compilation_cache_dir` and loaded
+    by the next run with the same shapes and settings. :func:`main`, called from Python, leaves
+    the caller's JAX configuration alone.
+    """
+    where = compilation_cache_dir()
+    if where is not None and not os.environ.get("JAX_COMPILATION_CACHE_DIR"):
+        import jax
+
+        jax.config.update("jax_compilation_cache_dir", where)
+    return main()
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(console())

@@ -239,3 +239,43 @@ def test_aim_prints_the_release_and_the_whole_tolerance_table(tmp_path, capsys):
     assert all(0.0 < v < 20.0 for v in s["tolerance_m_per_unit"].values())
     assert "per 1 rev/s  of spin" in printed and "per 1 deg    of disc_angle" in printed
     assert (out / "aim.png").stat().st_size > 10_000
+
+
+def test_compilation_cache_folder_follows_the_environment(tmp_path):
+    where = jaxboom.cli.compilation_cache_dir
+    assert where({"HOME": "/h"}).replace("\\", "/").endswith("/.cache/jaxboom/jax") or where({}).endswith("jax")
+    assert where({"XDG_CACHE_HOME": str(tmp_path)}) == str(tmp_path / "jaxboom" / "jax")
+    assert where({"JAXBOOM_COMPILATION_CACHE": "/c", "XDG_CACHE_HOME": "/x"}) == "/c"
+    for off in ("off", "OFF", "0", "false", "none"):
+        assert where({"JAXBOOM_COMPILATION_CACHE": off}) is None
+    # a JAX cache folder of the user's own wins, even over "off"
+    assert where({"JAX_COMPILATION_CACHE_DIR": "/j", "JAXBOOM_COMPILATION_CACHE": "off"}) == "/j"
+
+
+@pytest.mark.slow
+def test_the_command_keeps_and_reuses_its_compiled_flights(tmp_path):
+    """The ``jaxboom`` command (``console``) writes JAX's persistent cache; a second identical run
+    loads every program from it and compiles nothing new (no new entry); ``off`` writes none,
+    and ``main`` called from Python leaves the process's JAX configuration alone."""
+    import os
+    import subprocess
+    import sys
+
+    import jax
+
+    cache = tmp_path / "cache"
+    argv = [sys.executable, "-m", "jaxboom.cli", "paper", "--out", str(tmp_path / "o"), "--t1", "100", "--quiet"]
+    env = dict(os.environ, JAXBOOM_COMPILATION_CACHE=str(cache))
+    env.pop("JAX_COMPILATION_CACHE_DIR", None)
+    subprocess.run(argv, env=env, check=True, capture_output=True)
+    first = sorted(p.name for p in cache.iterdir())
+    assert first, "the command wrote no compiled program to its cache"
+    subprocess.run(argv, env=env, check=True, capture_output=True)
+    assert sorted(p.name for p in cache.iterdir()) == first
+    off = tmp_path / "off"
+    subprocess.run(argv, env=dict(env, JAXBOOM_COMPILATION_CACHE="off", XDG_CACHE_HOME=str(off)), check=True)
+    assert not (off / "jaxboom").exists()  # (matplotlib may keep its own cache there)
+    before = jax.config.jax_compilation_cache_dir
+    with contextlib.redirect_stdout(io.StringIO()):
+        jaxboom.cli.main(["paper", "--out", str(tmp_path / "p"), "--t1", "100", "--quiet"])
+    assert jax.config.jax_compilation_cache_dir == before
