@@ -19,7 +19,7 @@ Public API:
 - :class:`Loads`, :func:`rigid_body_rhs`: the rigid-body core shared by the models;
 - :func:`preset`: real-sized boomerangs and throws that come back. ``"cross"``, ``"tri"``,
   ``"cross_long"``, ``"tri_long"`` (:data:`PRESETS`) give a :class:`Preset` of the strip model
-  (SI units); the blade-element body presets ``"vee"`` and ``"quad"`` give a :class:`Case` of
+  (SI units); the blade-element body presets ``"vee"``, ``"quad"`` and ``"triblade"`` give a :class:`Case` of
   the general model (fly it with :func:`fly`);
 - :class:`PhysicalParams`, :func:`trajectory_si`: SI units to and from the dimensionless model;
 - :func:`flight_summary`: closest return, top height, final speeds;

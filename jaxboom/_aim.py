@@ -285,7 +285,10 @@ def aim(
     until it converges and then goes on at ``rtol`` from there (usually one or two flights),
     and the scan's flights, which only rank throws, run at :data:`SCAN_RTOL` (1e-3): the
     tolerance is a traced factor, so this costs no compilation. Answer, residual and table are
-    those of the flights at ``rtol``.
+    those of the flights at ``rtol``. The answer's catch is never farther from the catch point than the
+    first guess's: the nearest approach can fall to zero on a pass through the catch point that
+    is not the way down (from the ``triblade`` preset's own throw, 0.85 m off, the solve ended on
+    one whose catch was 8.2 m off), and then the first guess is the answer.
 
     Returns:
         An :class:`AimResult`. It never raises for a throw that does not come back: ``returned``
@@ -375,11 +378,15 @@ def aim(
     if scan and not (first.found and np.linalg.norm(first.xy - np.asarray(target)) < 1.0):
         starts, n_scanned = _scan_starts(prob.loosened(SCAN_RTOL), first, box, int(scan)), int(scan)
     ev, n_evals = _multistart(coarse, starts, int(max_iter), float(tol))
+    # the solve lowers the nearest approach, which can end on a pass through the catch point
+    # that is not the way down: never answer with a catch farther off than the first guess's
+    ev = _nearer_catch(ev, first, target)
     if float(coarse.tol_factor) != 1.0:  # finish on the fine flights (at least one)
         fine = _evaluate(prob, ev.s)
         n_evals += 1
         if fine.finite:  # (a fine flight that is not finite where the coarse one was: keep that)
             ev, n_fine = _levenberg_marquardt(prob, fine, max(int(max_iter) - n_evals, 0), float(tol))
+            ev = _nearer_catch(ev, fine, target)
             n_evals += n_fine
     x = np.asarray(ev.x)
     r = ev.xy - np.asarray(target)
@@ -407,6 +414,16 @@ def aim(
         if at_bound:
             msg += f"; {', '.join(at_bound)} at a bound: widen it"
     return AimResult(aimed, r, err, found, conv, int(n_evals), msg, per_unit, J, throw, n_scanned)
+
+
+def _nearer_catch(a: _Evaluation, b: _Evaluation, target) -> _Evaluation:
+    """Of two evaluations, the one whose crossing of catch height lies nearer ``target`` (a
+    crossing found beats none; ``a`` on a tie or when neither has one)."""
+
+    def err(e):
+        return float(np.linalg.norm(e.xy - np.asarray(target))) if e.found and e.finite else np.inf
+
+    return b if err(b) < err(a) else a
 
 
 def _table(prob: _Problem, aimed: Throw, cols: tuple) -> np.ndarray:

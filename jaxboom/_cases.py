@@ -240,7 +240,7 @@ def load_case(path_or_name, **aero_changes) -> Case:
     sections or keys raise ``ValueError`` naming them.
 
     Packaged cases (``jaxboom/data/cases``): ``smartboomerang_4w``, ``azuma_2w`` and the body
-    presets ``vee`` and ``quad`` (also :func:`jaxboom.preset`). The format is in the module
+    presets ``vee``, ``quad`` and ``triblade`` (also :func:`jaxboom.preset`). The format is in the module
     docstring; lengths in metres, angles in degrees.
 
     Args:

@@ -246,30 +246,32 @@ PRESETS: dict[str, Preset] = {
 }
 """The strip-model presets by name: ``cross``, ``tri``, ``cross_long``, ``tri_long`` (each a :class:`Preset`).
 
-The body presets of the general model, ``vee`` and ``quad``, are case files: :func:`preset`
+The body presets of the general model, ``vee``, ``quad`` and ``triblade``, are case files: :func:`preset`
 returns them as a :class:`~jaxboom.Case`.
 """
 
 
-BODY_PRESETS = ("vee", "quad")
+BODY_PRESETS = ("vee", "quad", "triblade")
 
 
 def preset(name: str):
     """The preset called ``name``.
 
     ``"cross"``, ``"tri"``, ``"cross_long"``, ``"tri_long"``: a :class:`Preset` of the strip
-    model. ``"vee"``, ``"quad"``: a :class:`jaxboom.Case` of the general blade-element model
-    (``model``, ``throw``, ``t_max``; fly it with :func:`jaxboom.fly`), uniform blades with
-    their mass properties from the geometry, momentum-theory inflow, and a throw that comes
-    back: the Azuma two-blade planform at 130 g, and a 130 g four-blade cross of 0.25 m blades
-    (``jaxboom/data/cases/{vee,quad}.toml``, ``docs/blade_element.md``).
+    model. ``"vee"``, ``"quad"``, ``"triblade"``: a :class:`jaxboom.Case` of the general
+    blade-element model (``model``, ``throw``, ``t_max``; fly it with :func:`jaxboom.fly`),
+    uniform blades with their mass properties from the geometry, momentum-theory inflow, and a
+    throw that comes back: the Azuma two-blade planform at 130 g, a 130 g four-blade cross of
+    0.25 m blades, and three of the same blades at 120 degrees, 97.5 g
+    (``jaxboom/data/cases/{vee,quad,triblade}.toml``, ``docs/blade_element.md``).
 
     Args:
-        name: ``"cross"``, ``"tri"``, ``"cross_long"``, ``"tri_long"``, ``"vee"`` or ``"quad"``.
+        name: ``"cross"``, ``"tri"``, ``"cross_long"``, ``"tri_long"``, ``"vee"``, ``"quad"``
+            or ``"triblade"``.
 
     Returns:
         Preset | Case: a :class:`Preset` (strip model, SI) for the first four, a
-        :class:`~jaxboom.Case` (general model) for ``"vee"`` and ``"quad"``.
+        :class:`~jaxboom.Case` (general model) for ``"vee"``, ``"quad"`` and ``"triblade"``.
 
     Raises:
         ValueError: an unknown name (the message lists the presets).
@@ -283,7 +285,7 @@ def preset(name: str):
         >>> jb.preset("boomer")
         Traceback (most recent call last):
         ...
-        ValueError: unknown preset 'boomer'; choose one of ['cross', 'cross_long', 'tri', 'tri_long', 'vee', 'quad']
+        ValueError: unknown preset 'boomer'; choose one of ['cross', 'cross_long', 'tri', 'tri_long', 'vee', ...]
     """
     if name in BODY_PRESETS:
         from ._cases import load_case

@@ -10,7 +10,7 @@ Commands:
   Parquet/CSV table, optionally on a Dask cluster (``--scheduler``).
 - ``jaxboom aim``: find the release that brings a boomerang of the general blade-element
   model back to the catch point, and its tolerance table (gradients through the flight).
-- ``jaxboom throw``: fly a throw in metres and plot it: a body preset (``vee``, ``quad``) or a
+- ``jaxboom throw``: fly a throw in metres and plot it: a body preset (``vee``, ``quad``, ``triblade``) or a
   case file of the general model (``--case``), or the strip model with a strip preset
   (``--preset cross``, ``tri``, ``cross_long``, ``tri_long``) or boomerang flags.
 
@@ -620,7 +620,7 @@ def main(argv: list[str] | None = None) -> int:
     )
     f.add_argument("data", help="CSV with columns t, X1, Y1, Z1 (dimensionless), or t_s, x_m, y_m, z_m with --case")
     f.add_argument("--case", help="a case file (TOML) or packaged case name: fit a tracked flight of it")
-    f.add_argument("--preset", choices=["vee", "quad"], help="a body preset: fit a tracked flight of it")
+    f.add_argument("--preset", choices=["vee", "quad", "triblade"], help="a body preset: fit a tracked flight of it")
     f.add_argument(
         "--fit",
         default=None,
@@ -643,7 +643,7 @@ def main(argv: list[str] | None = None) -> int:
     w.set_defaults(func=_sweep)
     a = sub.add_parser("aim", help="find the release that brings a boomerang back (general model; gradients)")
     a.add_argument("--case", help="a case file (TOML) or a packaged case name")
-    a.add_argument("--preset", choices=["vee", "quad"], help="a body preset (default: vee)")
+    a.add_argument("--preset", choices=["vee", "quad", "triblade"], help="a body preset (default: vee)")
     a.add_argument("--free", default="speed,layover", help="release variables that may move (default speed,layover)")
     for name, unit in (
         ("speed", "m/s"),
@@ -715,8 +715,8 @@ def main(argv: list[str] | None = None) -> int:
     )
     t.add_argument(
         "--case",
-        help="a case file (TOML; or a packaged case name: smartboomerang_4w, azuma_2w, vee, quad) flown with the"
-        " general blade-element model; writes OUT/trajectory.csv, summary.json and throw.png",
+        help="a case file (TOML; or a packaged case name: smartboomerang_4w, azuma_2w, vee, quad, triblade) flown"
+        " with the general blade-element model; writes OUT/trajectory.csv, summary.json and throw.png",
     )
     t.add_argument("--disc-angle", type=float, default=None, help="with --case: angle of the velocity to the disc, deg")
     t.add_argument(

@@ -213,6 +213,43 @@ def test_aim_refuses_bad_input(case):
         jb.aim(case.model, case.throw.replace(layover=80.0, disc_angle=-25.0))
 
 
+def test_aim_never_answers_with_a_catch_farther_off_than_the_first_guess(case, monkeypatch):
+    """Regression (2026-12-20): from the ``triblade`` preset's own throw (it comes down 0.85 m
+    from the thrower), the solve lowered the nearest approach onto a pass through the catch
+    point that is not the way down, and ``jaxboom aim --preset triblade`` answered with a catch
+    8.2 m off. With stand-ins for the flights (none is flown): the first guess crosses catch
+    height 0.85 m off; every solve ends where the nearest approach is 1 mm but the crossing 8.2 m
+    off. The answer is the first guess, not converged, at the fine tolerance."""
+    import jax.numpy as jnp
+
+    import jaxboom._aim as A
+
+    first, factors = {}, []
+
+    def ev(prob, s, near, cross):
+        s = np.atleast_1d(np.asarray(s, float))
+        x = np.asarray(prob.to_x(jnp.asarray(s)))
+        k = s.size
+        return A._Evaluation(
+            s, x, np.array([near, 0, 0]), np.ones((3, k)), np.array([cross, 0.0]), np.ones((2, k)), 7.6, True
+        )
+
+    def fake_evaluate(prob, s):
+        factors.append(float(prob.tol_factor))
+        first.setdefault("s", np.asarray(s, float).copy())
+        return ev(prob, s, 0.83, 0.85) if np.allclose(s, first["s"]) else ev(prob, s, 0.001, 8.2)
+
+    monkeypatch.setattr(A, "_evaluate", fake_evaluate)
+    monkeypatch.setattr(A, "_multistart", lambda prob, starts, m, tol: (ev(prob, starts[0].s + 0.05, 0.001, 8.2), 5))
+    monkeypatch.setattr(A, "_levenberg_marquardt", lambda prob, st, m, tol: (ev(prob, st.s + 0.05, 0.001, 8.2), 3))
+    r = jb.aim(case.model, case.throw)
+    assert r.error_m == pytest.approx(0.85) and r.returned and not r.converged
+    assert "0.85 m" in r.message
+    for k in ("speed", "spin", "layover"):
+        assert float(getattr(r.throw, k)) == pytest.approx(float(getattr(case.throw, k)), rel=1e-9)
+    assert factors[-1] == 1.0  # the answer is a flight at the flights' own tolerance
+
+
 def test_multistart_moves_on_when_a_start_stalls(monkeypatch):
     """The solve from the nearest scanned throw stalls: the next start is flown and solved, the
     converged one is returned, and the flights are counted against max_iter (no flights here:

@@ -476,7 +476,7 @@ def test_case_file_ac_offset_is_the_sources_vectors_unless_along_the_chord(tmp_p
         jb.load_case(v)
 
 
-@pytest.mark.parametrize("name", ["vee", "quad"])
+@pytest.mark.parametrize("name", ["vee", "quad", "triblade"])
 def test_body_presets_come_back(name):
     """The body presets: uniform blades, 130 g, C/(m R^2) in 0.30-0.45, back within 2 m (issue 12)."""
     case = jb.preset(name)

@@ -197,7 +197,9 @@ def test_sweep_splits_the_rows_in_even_chunks(sweep_table, tmp_path):
     assert rows == [6, 6, 4]
     assert json.loads((tmp_path / "even" / "spec.json").read_text())["rows_per_chunk"] == 6
     for k in table:
-        np.testing.assert_allclose(np.asarray(got[k], float), np.asarray(table[k], float), rtol=1e-10, atol=1e-12, err_msg=k)
+        np.testing.assert_allclose(
+            np.asarray(got[k], float), np.asarray(table[k], float), rtol=1e-10, atol=1e-12, err_msg=k
+        )
     # a folder written with the former layout (chunks of chunk_size rows) is not resumed with this one
     old = tmp_path / "old"
     (old / "chunks").mkdir(parents=True)

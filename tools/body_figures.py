@@ -3,7 +3,7 @@
     python tools/body_figures.py      # docs/cases_4w.png, docs/body_presets.png
 
 Flies ``smartboomerang_4w`` (as the file, and with momentum-theory inflow) and the presets
-``vee`` and ``quad`` (float64, Dopri5 rtol 1e-7, 100 saves per second) and draws them with
+``vee``, ``quad`` and ``triblade`` (float64, Dopri5 rtol 1e-7, 100 saves per second) and draws them with
 :func:`jaxboom.plotting.plot_body_flights`.
 """
 
@@ -27,7 +27,7 @@ def main():
         "same, momentum-theory inflow": flight(jb.load_case("smartboomerang_4w", inflow="momentum")),
     }
     plot_body_flights(four, title="the source's four-wing case", path="docs/cases_4w.png")
-    presets = {name: flight(jb.preset(name)) for name in ("vee", "quad")}
+    presets = {name: flight(jb.preset(name)) for name in ("vee", "quad", "triblade")}
     plot_body_flights(presets, title="body presets (uniform blades, momentum inflow)", path="docs/body_presets.png")
     for k, f in {**four, **presets}.items():
         s = jb.summarize(f)
