@@ -601,6 +601,8 @@ def _throw(args: argparse.Namespace) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
+    from ._presets import BODY_PRESETS
+
     parser = argparse.ArgumentParser(prog="jaxboom", description="Boomerang flight simulator (Kuleshov 2010 model).")
     sub = parser.add_subparsers(dest="command", required=True)
     p = sub.add_parser("paper", help="fly the paper's boomerang with the corrected and the printed equations")
@@ -620,7 +622,7 @@ def main(argv: list[str] | None = None) -> int:
     )
     f.add_argument("data", help="CSV with columns t, X1, Y1, Z1 (dimensionless), or t_s, x_m, y_m, z_m with --case")
     f.add_argument("--case", help="a case file (TOML) or packaged case name: fit a tracked flight of it")
-    f.add_argument("--preset", choices=["vee", "quad", "triblade"], help="a body preset: fit a tracked flight of it")
+    f.add_argument("--preset", choices=list(BODY_PRESETS), help="a body preset: fit a tracked flight of it")
     f.add_argument(
         "--fit",
         default=None,
@@ -643,7 +645,7 @@ def main(argv: list[str] | None = None) -> int:
     w.set_defaults(func=_sweep)
     a = sub.add_parser("aim", help="find the release that brings a boomerang back (general model; gradients)")
     a.add_argument("--case", help="a case file (TOML) or a packaged case name")
-    a.add_argument("--preset", choices=["vee", "quad", "triblade"], help="a body preset (default: vee)")
+    a.add_argument("--preset", choices=list(BODY_PRESETS), help="a body preset (default: vee)")
     a.add_argument("--free", default="speed,layover", help="release variables that may move (default speed,layover)")
     for name, unit in (
         ("speed", "m/s"),

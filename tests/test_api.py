@@ -243,16 +243,26 @@ def test_fit_options_travel_as_one_bundle():
 def test_no_module_changes_global_jax_configuration():
     """Regression: ``jaxboom.cli.main()`` turned on ``jax_enable_x64`` for the whole process.
     No call ``jax.config.update(...)`` (or ``config.update``) is left in the package; float64 in
-    the CLI and sweeps is the ``enable_x64`` context of ``jaxboom._compat``."""
+    the CLI and sweeps is the ``enable_x64`` context of ``jaxboom._compat``. The one exception is
+    the ``jaxboom`` command's own process (``jaxboom.cli.console``, the console script, not
+    ``main``), which turns on the persistent compilation cache and nothing else."""
     import ast
     import pathlib
 
     root = pathlib.Path(jb.__file__).parent
     offenders = []
     for path in root.rglob("*.py"):
-        for node in ast.walk(ast.parse(path.read_text())):
+        tree = ast.parse(path.read_text())
+        allowed = set()
+        for fn in ast.walk(tree):
+            if isinstance(fn, ast.FunctionDef) and fn.name == "console" and path.name == "cli.py":
+                allowed |= {id(n) for n in ast.walk(fn)}
+        for node in ast.walk(tree):
             if isinstance(node, ast.Call) and isinstance(node.func, ast.Attribute) and node.func.attr == "update":
                 target = ast.unparse(node.func.value)
                 if target.endswith("config"):
-                    offenders.append(f"{path.relative_to(root)}:{node.lineno}: {ast.unparse(node)}")
+                    text = ast.unparse(node)
+                    if id(node) in allowed and text.startswith("jax.config.update('jax_compilation_cache_dir'"):
+                        continue
+                    offenders.append(f"{path.relative_to(root)}:{node.lineno}: {text}")
     assert not offenders, offenders
