@@ -23,6 +23,8 @@ Python) keeps JAX's persistent compilation cache in ``~/.cache/jaxboom/jax``
 loads its compiled flights instead of compiling them: ``jaxboom aim --preset quad`` spends
 about 35 s of its first run in XLA's compiler (``BENCHMARKS.md``). ``JAXBOOM_COMPILATION_CACHE``
 names another folder, or ``off``; a ``JAX_COMPILATION_CACHE_DIR`` of your own wins over both.
+``jaxboom sweep`` also runs one engine loop per CPU core (one JAX device each), unless your
+``XLA_FLAGS`` set the device count.
 """
 
 from __future__ import annotations
@@ -34,7 +36,7 @@ import pathlib
 import sys
 import time
 
-__all__ = ["console", "main"]
+__all__ = ["compilation_cache_dir", "console", "main", "sweep_xla_flags"]
 
 
 def _draw(plot, *args, **kwargs) -> bool:
@@ -783,15 +785,37 @@ def console() -> int:
 
     This process is the command's own, so it may configure JAX for itself: compiled programs
     that took at least a second to compile are kept in :func:`compilation_cache_dir` and loaded
-    by the next run with the same shapes and settings. :func:`main`, called from Python, leaves
-    the caller's JAX configuration alone.
+    by the next run with the same shapes and settings, and ``jaxboom sweep`` gets one CPU device
+    per core (:func:`sweep_xla_flags`). :func:`main`, called from Python, leaves the caller's
+    JAX configuration alone.
     """
     where = compilation_cache_dir()
     if where is not None and not os.environ.get("JAX_COMPILATION_CACHE_DIR"):
         import jax
 
         jax.config.update("jax_compilation_cache_dir", where)
+    flags = sweep_xla_flags(sys.argv[1:])
+    if flags is not None:  # before JAX starts its CPU backend (nothing has run yet)
+        os.environ["XLA_FLAGS"] = flags
     return main()
+
+
+def sweep_xla_flags(argv, environ=None, cores: int | None = None) -> str | None:
+    """``XLA_FLAGS`` for ``jaxboom sweep``: one CPU device per core, or ``None`` (leave it).
+
+    A sweep runs one engine loop per local JAX device, and JAX makes one CPU device unless told
+    otherwise, so ``jaxboom sweep`` asks for one per usable core
+    (``--xla_force_host_platform_device_count``), unless ``XLA_FLAGS`` already sets that count.
+    Other commands fly one flight at a time and are left alone."""
+    env = os.environ if environ is None else environ
+    if not argv or argv[0] != "sweep":
+        return None
+    old = env.get("XLA_FLAGS", "")
+    if "xla_force_host_platform_device_count" in old:
+        return None
+    if cores is None:
+        cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+    return f"{old} --xla_force_host_platform_device_count={max(1, int(cores))}".strip()
 
 
 if __name__ == "__main__":

@@ -10,6 +10,7 @@ import contextlib
 import csv
 import io
 import json
+import os
 
 import numpy as np
 import pytest
@@ -279,3 +280,15 @@ def test_the_command_keeps_and_reuses_its_compiled_flights(tmp_path):
     with contextlib.redirect_stdout(io.StringIO()):
         jaxboom.cli.main(["paper", "--out", str(tmp_path / "p"), "--t1", "100", "--quiet"])
     assert jax.config.jax_compilation_cache_dir == before
+
+
+def test_the_sweep_command_asks_for_one_cpu_device_per_core():
+    flags = jaxboom.cli.sweep_xla_flags
+    assert flags(["sweep", "s.toml"], {}, cores=2) == "--xla_force_host_platform_device_count=2"
+    assert flags(["sweep", "s.toml"], {"XLA_FLAGS": "--xla_cpu_foo=1"}, cores=3) == (
+        "--xla_cpu_foo=1 --xla_force_host_platform_device_count=3"
+    )
+    # the caller's own device count stays, and other commands are left alone
+    assert flags(["sweep", "s"], {"XLA_FLAGS": "--xla_force_host_platform_device_count=1"}, cores=2) is None
+    assert flags(["aim", "--preset", "quad"], {}, cores=2) is None and flags([], {}, cores=2) is None
+    assert flags(["sweep"], {}).endswith(f"={len(os.sched_getaffinity(0))}")
