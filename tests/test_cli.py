@@ -244,7 +244,7 @@ def test_aim_prints_the_release_and_the_whole_tolerance_table(tmp_path, capsys):
 
 def test_compilation_cache_folder_follows_the_environment(tmp_path):
     where = jaxboom.cli.compilation_cache_dir
-    assert where({"HOME": "/h"}).replace("\\", "/").endswith("/.cache/jaxboom/jax") or where({}).endswith("jax")
+    assert where({}) == os.path.join(os.path.expanduser("~"), ".cache", "jaxboom", "jax")
     assert where({"XDG_CACHE_HOME": str(tmp_path)}) == str(tmp_path / "jaxboom" / "jax")
     assert where({"JAXBOOM_COMPILATION_CACHE": "/c", "XDG_CACHE_HOME": "/x"}) == "/c"
     for off in ("off", "OFF", "0", "false", "none"):
