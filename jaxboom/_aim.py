@@ -37,6 +37,7 @@ import numpy as np
 
 from ._body import Throw
 from ._checks import check_count, check_scalar, real_array
+from ._compile import compile_together
 from ._options import Integrator, resolve_integrator
 
 __all__ = ["aim", "AimResult", "AIM_VARIABLES", "catch_point"]
@@ -370,13 +371,28 @@ def aim(
     # coarse, then fine: the solve's flights at rtol COARSE_RTOL (same compilation: the factor
     # is traced) until they converge, then on at the flights' own tolerance from there; the
     # scan only ranks its throws, at SCAN_RTOL
-    coarse = prob.loosened(COARSE_RTOL)
+    coarse, scanning = prob.loosened(COARSE_RTOL), prob.loosened(SCAN_RTOL)
+    s0 = jnp.asarray(s0)
+    X = _scan_points(free, np.asarray(coarse.to_x(s0)), box, int(scan)) if scan else None
+    cols = free + (tuple(k for k in AIM_VARIABLES if k not in free) if table == "all" else ())
+    tabled = None  # the table's own flight, when it is not the solve's (more tangents, or its rtol)
+    if cols != free or table_rtol is not None:
+        tight = opts if table_rtol is None else opts._replace(rtol=float(table_rtol), atol=float(table_rtol))
+        tabled = dataclasses.replace(prob, integrator=tight)
+    # the solve's flight (with tangents), the scan and the table's flight are distinct
+    # programs: compile them side by side before the first is flown (cache hits when warm),
+    # so that a first call waits for the slowest one, not for their sum
+    compile_together(
+        (_catch_and_jac, (coarse, s0)),
+        *(((_scan_miss, (scanning, jnp.asarray(X))),) if scan else ()),
+        *(((_catch_and_jac, _table_args(tabled, throw, cols)),) if tabled is not None else ()),
+    )
     first = _evaluate(coarse, s0)
     if not first.finite:
         raise ValueError("aim: the first guess gives a non-finite flight; check the model and the throw")
     starts, n_scanned = [first], 0
     if scan and not (first.found and np.linalg.norm(first.xy - np.asarray(target)) < 1.0):
-        starts, n_scanned = _scan_starts(prob.loosened(SCAN_RTOL), first, box, int(scan)), int(scan)
+        starts, n_scanned = _scan_starts(scanning, first, X, box), int(scan)
     ev, n_evals = _multistart(coarse, starts, int(max_iter), float(tol))
     # the solve lowers the nearest approach, which can end on a pass through the catch point
     # that is not the way down: never answer with a catch farther off than the first guess's
@@ -396,10 +412,8 @@ def aim(
     names = dict(zip(free, x, strict=True))
     aimed = throw.replace(**{k: float(v) for k, v in names.items()}).validate()
     J = ev.jac_xy
-    cols = free + (tuple(k for k in AIM_VARIABLES if k not in free) if table == "all" else ())
-    if cols != free or table_rtol is not None:  # one more flight with len(cols) tangents
-        tight = opts if table_rtol is None else opts._replace(rtol=float(table_rtol), atol=float(table_rtol))
-        J = _table(dataclasses.replace(prob, integrator=tight), aimed, cols)
+    if tabled is not None:  # one more flight with len(cols) tangents
+        J = _table(tabled, aimed, cols)
     per_unit = {k: (float(J[0, i]), float(J[1, i]), float(np.hypot(J[0, i], J[1, i]))) for i, k in enumerate(cols)}
     at_bound = [k for k in free if min(names[k] - box[k][0], box[k][1] - names[k]) < 1e-3 * (box[k][1] - box[k][0])]
     if conv:
@@ -430,10 +444,14 @@ def _table(prob: _Problem, aimed: Throw, cols: tuple) -> np.ndarray:
     """J (2, len(cols)): the crossing's Jacobian in the release variables ``cols`` at ``aimed``,
     by one flight with that many tangents (``_catch_and_jac`` on a problem whose free variables
     are ``cols``; its box is centred on the throw, so s = 1/2 maps to it)."""
-    x = jnp.asarray([float(getattr(aimed, k)) for k in cols])
+    return np.asarray(_catch_and_jac(*_table_args(prob, aimed, cols))[4])
+
+
+def _table_args(prob: _Problem, throw: Throw, cols: tuple) -> tuple:
+    """The arguments of :func:`_catch_and_jac` for the table's flight at ``throw``."""
+    x = jnp.asarray([float(getattr(throw, k)) for k in cols])
     full = dataclasses.replace(prob, lo=x - 1.0, hi=x + 1.0, free=cols, tol_factor=jnp.ones_like(prob.tol_factor))
-    out = _catch_and_jac(full, jnp.full(len(cols), 0.5))
-    return np.asarray(out[4])
+    return full, jnp.full(len(cols), 0.5)
 
 
 def closest_approach(t, position, reached, point, catch_height: float = 1.5):
@@ -515,20 +533,24 @@ N_STARTS, FLIGHTS_PER_START = 4, 8
 SCAN_RTOL, COARSE_RTOL = 1e-3, 1e-4
 
 
-def _scan_starts(prob, first: _Evaluation, box: dict, n: int) -> list:
-    """Where to start the solve from: the first guess and ``n`` throws spread around it
-    (:data:`SCAN_SPREAD`, a fixed pseudo-random pattern, inside the bounds), flown in one batched
-    call; the :data:`N_STARTS` whose flights pass nearest the catch point, nearest first. Only
-    the first of them is flown again here (with its Jacobian); the others lazily, as
-    ``(s,)`` tuples, when the solve reaches them."""
-    u = np.random.default_rng(20140101).uniform(-1.0, 1.0, (n, len(prob.free)))
+def _scan_points(free: tuple, x0, box: dict, n: int) -> np.ndarray:
+    """(n, len(free)) throws spread around ``x0`` (natural units): :data:`SCAN_SPREAD`, a fixed
+    pseudo-random pattern, inside the bounds."""
+    u = np.random.default_rng(20140101).uniform(-1.0, 1.0, (n, len(free)))
     X = np.empty_like(u)
-    for i, k in enumerate(prob.free):
+    for i, k in enumerate(free):
         kind, w = SCAN_SPREAD[k]
-        x0 = first.x[i]
-        half = w * abs(x0) if kind == "rel" else w
+        half = w * abs(x0[i]) if kind == "rel" else w
         lo, hi = box[k]
-        X[:, i] = np.clip(x0 + half * u[:, i], lo + 1e-6 * (hi - lo), hi - 1e-6 * (hi - lo))
+        X[:, i] = np.clip(x0[i] + half * u[:, i], lo + 1e-6 * (hi - lo), hi - 1e-6 * (hi - lo))
+    return X
+
+
+def _scan_starts(prob, first: _Evaluation, X: np.ndarray, box: dict) -> list:
+    """Where to start the solve from: the first guess and the throws ``X``
+    (:func:`_scan_points`), flown in one batched call; the :data:`N_STARTS` whose flights pass
+    nearest the catch point, nearest first. Only the first of them is flown again here (with
+    its Jacobian); the others lazily, as ``(s,)`` tuples, when the solve reaches them."""
     miss = np.asarray(_scan_miss(prob, jnp.asarray(X)))
     miss = np.where(np.isfinite(miss), miss, np.inf)
     lo, hi = np.asarray(prob.lo), np.asarray(prob.hi)

@@ -1,0 +1,50 @@
+"""jaxboom._compile.compile_together: programs compiled side by side, reused by their calls."""
+
+import logging
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from jaxboom._compile import compile_together
+
+
+def _pair():
+    traces = []
+
+    @jax.jit
+    def f(x):
+        traces.append("f")
+        return jnp.sin(x) * 2.0
+
+    @jax.jit
+    def g(x):
+        traces.append("g")
+        return jnp.cos(x) + x
+
+    return f, g, traces
+
+
+def test_the_calls_after_compile_together_neither_trace_nor_compile(caplog):
+    f, g, traces = _pair()
+    x = jnp.arange(3.0)
+    compile_together((f, (x,)), (g, (x,)))
+    assert traces == ["f", "g"]  # traced once each, in the calling thread, in order
+    with jax.log_compiles(True), caplog.at_level(logging.DEBUG):
+        np.testing.assert_allclose(f(x), 2.0 * np.sin(np.arange(3.0)), rtol=1e-6)
+        np.testing.assert_allclose(g(x), np.cos(np.arange(3.0)) + np.arange(3.0), rtol=1e-6)
+        compile_together((f, (x,)), (g, (x,)))  # warm: cache hits
+    assert traces == ["f", "g"]
+    assert not [r.getMessage() for r in caplog.records if "ompil" in r.getMessage()]
+    # a new shape is a new program: compiled, and then reused
+    with jax.log_compiles(True), caplog.at_level(logging.DEBUG):
+        compile_together((f, (jnp.arange(4.0),)))
+    assert any("ompil" in r.getMessage() for r in caplog.records)
+    assert traces == ["f", "g", "f"]
+
+
+def test_compile_together_raises_in_the_caller():
+    f, g, _ = _pair()
+    with pytest.raises(TypeError):
+        compile_together((f, (jnp.arange(3.0),)), (g, ("not an array",)))

@@ -1,0 +1,212 @@
+"""Search boomerang *and* throw together for a preset whose 27 neighbours come back (issue 12).
+
+    python tools/find_robust.py CASE.toml --minutes 40 --out result.json
+
+:mod:`find_throws` moves only the throw; here the geometry moves too (pitch, twist, coning,
+chord, aerodynamic-centre offset, blade length, mass, tip weights, and the folding angle of a
+two-blade V), inside the preset bounds of issue 12 (70-130 g, C/(m R^2) = 0.30-0.45, disc radius
+R = 0.25-0.35 m with 1% slack: R is the outermost Gauss point's). Each candidate is scored on
+its 27 neighbours (speed +-2 m/s, spin +-1 rev/s, layover +-5 degrees,
+:func:`find_throws.neighbours`), flown in one call of :func:`jaxboom.fly` (``--n-elements``
+Gauss points, ``--inflow-iterations``, Dopri5 at ``--rtol``: coarse by default, about 3 s per
+candidate; check the result at the case file's quadrature). Fitness: neighbours meeting every
+target (:func:`find_throws.comes_back`), then those within 2 m, then the mean clipped
+:func:`find_throws.score`.
+
+Two stages. ``--explore`` boomerangs drawn uniformly within the bounds, each flown with
+``--throws`` random throws in one call (:data:`find_throws.RANGES`, speed up to 32 m/s), the best
+throw by :func:`find_throws.score` then scored on its neighbours; the best of them (or the case's
+own boomerang and throw, if better) starts a (1 + lambda) evolution strategy on scaled
+variables with the one-fifth success rule (step at least ``--sigma-min``). The best candidate
+and its neighbours go to ``--out`` as JSON (geometry fields in the units of
+:data:`jaxboom._cases.MODEL_FIELDS`, throw in m/s, rev/s, degrees).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+import jax
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).parent))
+from find_throws import RANGES, comes_back, feasible, neighbours, score  # noqa: E402
+
+#: step scales (natural units) and bounds of the searched variables
+THROW = dict(
+    speed=(1.0, 12.0, 32.0),
+    spin=(0.5, 7.0, 20.0),
+    layover=(3.0, -10.0, 80.0),
+    disc_angle=(2.0, -25.0, 20.0),
+    elevation=(2.0, -5.0, 25.0),
+)
+GEOMETRY = dict(
+    pitch=(0.5, -3.0, 6.0),
+    twist=(1.0, -6.0, 6.0),
+    coning=(1.0, -4.0, 8.0),
+    chord=(0.003, 0.025, 0.065),
+    ac_offset=(0.003, -0.015, 0.025),
+    blade_length=(0.01, 0.22, 0.35),
+    mass=(0.005, 0.070, 0.130),
+    tip_mass=(0.002, 0.0, 0.02),
+    folding_angle=(5.0, 80.0, 150.0),
+)
+
+
+def inertia_ratio(model) -> tuple[float, float]:
+    """(C / (m R^2), R) of a blade-element model; R from its disc area."""
+    b = model.boomerang
+    r = float(np.sqrt(float(b.disc_area) / np.pi))
+    return float(b.inertia[2, 2]) / (float(b.mass) * r * r), r
+
+
+def evaluate(build, base_throw, x: dict, fly_kw: dict) -> tuple[tuple, list[dict]] | None:
+    """Fitness tuple and neighbour summaries of candidate ``x``, or None outside the bounds."""
+    import jaxboom as jb
+
+    geo = {k: v for k, v in x.items() if k in GEOMETRY}
+    try:
+        model = build(geo)
+    except ValueError:  # e.g. tip weights heavier than the boomerang
+        return None
+    ratio, r = inertia_ratio(model)
+    if not (0.30 <= ratio <= 0.45 and 0.248 <= r <= 0.352):
+        return None
+    centre = {k: v for k, v in x.items() if k in THROW}
+    nb = neighbours(centre)
+    if not feasible(nb).all():
+        return None
+    f = jb.fly(model, base_throw.replace(**{k: jax.numpy.asarray(v) for k, v in nb.items()}), **fly_kw)
+    ss = [jb.summarize(jax.tree_util.tree_map(lambda a, i=i: a[i], f)) for i in range(27)]
+    back = sum(comes_back(s) for s in ss)
+    near = sum(bool(np.isfinite(s["catch_m"]) and s["catch_m"] < 2.0) for s in ss)
+    mean = float(np.mean([min(score(s), 10.0) for s in ss]))
+    return (back, near, -mean), ss
+
+
+def best_throw(build, base_throw, geo: dict, n: int, rng, fly_kw: dict) -> dict | None:
+    """The best by :func:`find_throws.score` of ``n`` random throws of boomerang ``geo``."""
+    import jaxboom as jb
+
+    ranges = dict(RANGES, speed=(14.0, 32.0))
+    t = {k: rng.uniform(lo, hi, 4 * n) for k, (lo, hi) in ranges.items()}
+    ok = feasible(t)
+    t = {k: v[ok][:n] for k, v in t.items()}
+    if len(t["speed"]) < n:
+        return None
+    f = jb.fly(
+        build(geo), base_throw.replace(**{k: jax.numpy.asarray(v) for k, v in t.items()}), **fly_kw | dict(lanes=n)
+    )
+    sc = [score(jb.summarize(jax.tree_util.tree_map(lambda a, i=i: a[i], f))) for i in range(n)]
+    j = int(np.argmin(sc))
+    return {k: float(v[j]) for k, v in t.items()}
+
+
+def main(argv=None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("case")
+    ap.add_argument("--minutes", type=float, default=30.0)
+    ap.add_argument("--lam", type=int, default=4, help="candidates per generation")
+    ap.add_argument("--sigma", type=float, default=1.0, help="first step, in units of the scales")
+    ap.add_argument("--sigma-min", type=float, default=0.3)
+    ap.add_argument("--explore", type=int, default=0, help="random boomerangs tried before the local search")
+    ap.add_argument("--throws", type=int, default=64, help="random throws per explored boomerang")
+    ap.add_argument("--fix", default="", help="variables kept at the case's values, e.g. 'mass,folding_angle'")
+    ap.add_argument("--start", default="", help="a result JSON of this script to go on from")
+    ap.add_argument("--n-elements", type=int, default=4)
+    ap.add_argument("--inflow-iterations", type=int, default=2)
+    ap.add_argument("--rtol", type=float, default=1e-5)
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--out", required=True)
+    a = ap.parse_args(argv)
+    jax.config.update("jax_enable_x64", True)
+    import jaxboom as jb
+    from jaxboom._cases import model_builder
+
+    case = jb.load_case(a.case, n_elements=a.n_elements, inflow_iterations=a.inflow_iterations)
+    values, build = model_builder(case)
+    n_blades = len(np.asarray(case.model.boomerang.azimuth))
+    th = case.throw
+    x = {k: float(getattr(th, k)) for k in THROW} | {k: values[k] for k in GEOMETRY}
+    if a.start:
+        prev = json.loads(Path(a.start).read_text())
+        x |= prev["throw"] | prev["geometry"]
+    fixed = set(filter(None, a.fix.split(","))) | ({"folding_angle"} if n_blades != 2 else set())
+    names = [k for k in (*THROW, *GEOMETRY) if k not in fixed]
+    scales = {**THROW, **GEOMETRY}
+    ts = np.linspace(0.0, case.t_max, int(case.t_max * 50) + 1)
+    fly_kw = dict(t_max=case.t_max, ts=ts, rtol=a.rtol, atol=a.rtol, lanes=27, max_steps=20_000)
+    rng = np.random.default_rng(a.seed)
+    t0 = time.time()
+    best = evaluate(build, th, x, fly_kw)
+    if best is None:
+        raise SystemExit(f"{a.case}: the starting boomerang or throw is outside the bounds")
+    fit, ss = best
+    print(
+        f"start: {fit[0]}/27 back, {fit[1]} within 2 m, mean score {-fit[2]:.2f} ({time.time() - t0:.0f} s)", flush=True
+    )
+    tried = 1
+    for g in range(a.explore):
+        geo = {k: float(rng.uniform(lo, hi)) for k, (_, lo, hi) in GEOMETRY.items() if k in names}
+        geo = {k: values[k] for k in GEOMETRY} | geo
+        try:
+            ratio, r = inertia_ratio(build(geo))
+        except ValueError:
+            continue
+        if not (0.30 <= ratio <= 0.45 and 0.248 <= r <= 0.352):
+            continue
+        thr = best_throw(build, th, geo, a.throws, rng, fly_kw)
+        if thr is None:
+            continue
+        y = geo | thr
+        res = evaluate(build, th, y, fly_kw)
+        tried += 1
+        if res is not None and res[0] > fit:
+            x, (fit, ss) = y, res
+        print(
+            f"explore {g}: {res[0][:2] if res else None}; best {fit[0]}/27 back, {fit[1]} within 2 m"
+            f" ({time.time() - t0:.0f} s)",
+            flush=True,
+        )
+    sigma, gen = a.sigma, 0
+    while time.time() - t0 < 60.0 * a.minutes:
+        gen += 1
+        wins = 0
+        for _ in range(a.lam):
+            y = dict(x)
+            for k in names:
+                s, lo, hi = scales[k]
+                y[k] = float(np.clip(x[k] + sigma * s * rng.normal(), lo, hi))
+            res = evaluate(build, th, y, fly_kw)
+            tried += 1
+            if res is not None and res[0] >= fit:
+                wins += res[0] > fit
+                x, (fit, ss) = y, res
+        sigma *= np.exp(0.6 * (wins / a.lam - 0.2))  # one-fifth rule
+        sigma = float(np.clip(sigma, a.sigma_min, 3.0))
+        print(
+            f"gen {gen}: {fit[0]}/27 back, {fit[1]} within 2 m, mean score {-fit[2]:.2f}, sigma {sigma:.2f}"
+            f" ({tried} tried, {time.time() - t0:.0f} s)",
+            flush=True,
+        )
+        out = dict(
+            case=str(a.case),
+            settings=dict(n_elements=a.n_elements, inflow_iterations=a.inflow_iterations, rtol=a.rtol),
+            throw={k: x[k] for k in THROW},
+            geometry={k: x[k] for k in GEOMETRY},
+            inertia_ratio=inertia_ratio(build({k: x[k] for k in GEOMETRY}))[0],
+            returning_neighbours=int(fit[0]),
+            within_2m=int(fit[1]),
+            centre=ss[13],
+            seconds=round(time.time() - t0, 1),
+            candidates=tried,
+        )
+        Path(a.out).write_text(json.dumps(out, indent=1, default=float))
+
+
+if __name__ == "__main__":
+    main()
