@@ -315,3 +315,26 @@ def test_two_devices_equal_one():
     assert out.returncode == 0, out.stderr[-2000:]
     two, one = json.loads(out.stdout.strip().splitlines()[-1])
     np.testing.assert_allclose(two, one, rtol=1e-12)
+
+
+def test_a_differentiated_flight_traces_its_loop_twice_not_three_times(monkeypatch):
+    """Regression (2026-12-20): under ``jax.jacfwd`` the engine's own jit made JAX trace the
+    flight plainly first and then again to differentiate it; inside an outer trace the solve is
+    now inlined, and the loop is traced twice (the one-direction flight that ``custom_vmap``
+    traces, and the rule's group of directions). An eager call still goes through the jit."""
+    import jaxboom._engine as E
+    import jaxboom._engine._flight as FL
+
+    traces = []
+    real = FL.solve_block
+    monkeypatch.setattr(FL, "solve_block", lambda *a, **k: traces.append(1) or real(*a, **k))
+
+    def pos(c):
+        return simulate_fast(P.replace(cy1=c[0], cx1=c[1]), S, 50.0, stop_at_ground=False).final.position
+
+    jax.jit(jax.jacfwd(pos)).lower(jnp.array([5.0, 4.0]))
+    assert len(traces) == 2
+    jitted = []
+    monkeypatch.setattr(E.solve, "jitted", lambda *a, **k: jitted.append(1) or E.solve.__wrapped__(*a, **k))
+    pos(jnp.array([5.0, 4.0]))
+    assert jitted == [1]  # eager: the engine's jit (which reuses its compilation)

@@ -196,11 +196,22 @@ def initial_step(f, P, Y0, t0, t_span, cfg: Config, k=1.0):
     rows = np.asarray(layout(cfg.layout, cfg.has_gamma).norm)
     order = TABLEAUS[cfg.method].order
     sc = (cfg.atol + cfg.rtol * jnp.abs(Y0[rows])) * k
-    f0 = f(P, Y0, t0)
     d0 = jnp.sqrt(jnp.mean((Y0[rows] / sc) ** 2, axis=0))
-    d1 = jnp.sqrt(jnp.mean((f0[rows] / sc) ** 2, axis=0))
-    h0 = jnp.where((d0 < 1e-5) | (d1 < 1e-5), 1e-6, 0.01 * d0 / jnp.where(d1 > 0, d1, 1.0))
-    f1 = f(P, Y0 + h0 * f0, t0 + h0)
+
+    def first_guess(f0):
+        d1 = jnp.sqrt(jnp.mean((f0[rows] / sc) ** 2, axis=0))
+        return jnp.where((d0 < 1e-5) | (d1 < 1e-5), 1e-6, 0.01 * d0 / jnp.where(d1 > 0, d1, 1.0)), d1
+
+    def evaluation(i, c):  # i = 0: f0 = f(Y0); i = 1: f1 = f(Y0 + h0 f0)
+        f0, _, h = c
+        fy = f(P, Y0 + h * f0, t0 + h)
+        f0 = jnp.where(i == 0, fy, f0)
+        return f0, fy, jnp.where(i == 0, first_guess(f0)[0], h)
+
+    # one trace of the derivative for both evaluations (a model's loads trace in seconds)
+    zero = jnp.zeros_like(Y0)
+    f0, f1, h0 = jax.lax.fori_loop(0, 2, evaluation, (zero, zero, jnp.zeros_like(d0 * t_span)))
+    d1 = first_guess(f0)[1]
     d2 = jnp.sqrt(jnp.mean(((f1 - f0)[rows] / sc) ** 2, axis=0)) / h0
     dm = jnp.maximum(d1, d2)
     h1 = jnp.where(dm <= 1e-15, jnp.maximum(1e-6, h0 * 1e-3), (0.01 / jnp.where(dm > 0, dm, 1.0)) ** (1.0 / order))
