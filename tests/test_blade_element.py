@@ -494,6 +494,40 @@ def test_body_presets_come_back(name):
     assert s["catch_speed_mps"] < min(12.0, s["release_speed_mps"])
 
 
+@pytest.mark.slow
+def test_most_neighbours_of_the_vee_come_back():
+    """Issue 12's robustness count for the ``vee`` (geometry and throw searched together,
+    ``tools/find_robust.py``): of the 27 throws with speed +-2 m/s, spin +-1 rev/s, layover
+    +-5 degrees around its own, 17 meet every preset target (measured 2026-12-20; the issue
+    asks 20, the ``vee`` before that search had 8)."""
+    import itertools
+
+    case = jb.preset("vee")
+    th = case.throw
+    d = np.array(list(itertools.product((-1, 0, 1), repeat=3)), float)
+    throws = th.replace(
+        speed=float(th.speed) + 2.0 * d[:, 0],
+        spin=float(th.spin) + 1.0 * d[:, 1],
+        layover=float(th.layover) + 5.0 * d[:, 2],
+    )
+    ts = np.linspace(0.0, case.t_max, int(case.t_max * 50) + 1)
+    f = jb.fly(case.model, throws, case.t_max, ts=ts, lanes=27)
+    back = []
+    for i in range(27):
+        s = jb.summarize(jax.tree_util.tree_map(lambda a, i=i: a[i], f))
+        back.append(
+            bool(
+                np.isfinite(s["catch_m"])
+                and s["catch_m"] < 2.0
+                and 3.0 <= s["t_catch_s"] <= 8.0
+                and 15.0 <= s["far_m"] <= 30.0
+                and s["catch_speed_mps"] < min(12.0, s["release_speed_mps"])
+            )
+        )
+    assert sum(back) >= 17, sum(back)
+    assert back[13]  # the throw itself
+
+
 # -- the axisymmetric special case ------------------------------------------------------------
 
 
