@@ -72,6 +72,7 @@ def _jit_when_eager(fn):
     a whole extra trace: JAX first traces the inner function plainly, then differentiates that
     jaxpr, which traces the flight's ``custom_jvp`` rule again (measured on the ``quad``'s aim:
     three traces of the loop instead of two). Inlined, the rule is traced once."""
+
     @functools.wraps(fn)
     def call(*args, **kwargs):
         return (fn if _traced(args, kwargs) else call.jitted)(*args, **kwargs)
