@@ -94,8 +94,10 @@ def test_aim_solves_on_coarse_flights_and_finishes_on_its_own_tolerance(case, mo
     loose = jb.fly(case.model, r.throw, case.t_max, ts=ts, tol_factor=k)
     ref = jb.fly(case.model, r.throw, case.t_max, ts=ts, rtol=1e-6 * k, atol=1e-6 * k)
     assert int(loose.n_steps) == int(ref.n_steps) < int(f.n_steps) / 2
-    # (k * rtol and rtol * k round differently: 1.6e-13 m apart on jax 0.8.1, measured)
-    np.testing.assert_allclose(np.asarray(loose.position), np.asarray(ref.position), rtol=1e-12, atol=1e-11)
+    # (k * rtol and rtol * k round differently: 1.6e-13 m apart on jax 0.8.1, measured; and the
+    # inflow solve, converged to a step of 1e-10 (1 + |v|), may take one iteration more in one
+    # of them: 1.06e-11 m, measured on 13 of 2703 saves)
+    np.testing.assert_allclose(np.asarray(loose.position), np.asarray(ref.position), rtol=1e-12, atol=3e-11)
     with pytest.raises(ValueError, match="tol_factor"):
         jb.fly(case.model, r.throw, case.t_max, ts=ts, tol_factor=-1.0)
 

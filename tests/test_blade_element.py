@@ -1,5 +1,6 @@
 """The general blade-element model: geometry, polars, inflow, rigid body and physics checks."""
 
+import dataclasses
 import math
 
 import diffrax
@@ -157,6 +158,46 @@ def test_induced_velocity_solves_the_momentum_equation(cross):
     resid = 2 * m.rho * cross.disc_area * v * D - F[2]
     assert float(jnp.max(jnp.abs(resid) / (jnp.abs(F[2]) + 1e-3))) < 1e-5
     assert np.all(np.asarray(v * F[2]) >= 0)  # momentum theory: v has the sign of the thrust
+
+
+def test_induced_velocity_solves_the_momentum_equation_in_a_descent():
+    """Regression: plain Newton/secant steps on G overshot where the momentum term is not
+    monotone, in a descent through the disc (a boomerang hovering down). On this state of a
+    `vee` neighbour's hover-in (coarse quadrature; air 1.91 m/s up through the disc, 0.07 m/s
+    in plane) 5 steps left v = 7.06 m/s, a thrust residual of 28 N, and the implicit-function
+    tangent there (dG/dv ~ 0 at a point that is no root) was 1e12 in the loads' Jacobian. The
+    root is unique: v = 2.1257 m/s. Also 512 random slow states, descending or climbing."""
+    model = jb.load_case("vee", n_elements=4, inflow_iterations=2).model
+    b = model.boomerang
+    vb = (0.07089622585760562, -0.0037357939450970434, -1.9145161532949362)
+    w = (-7.36361298, -0.29295264, 67.89706193)
+    el = b.elements(model.n_elements, model.quadrature)
+    rs = 2 * model.rho * b.disc_area
+
+    def resid(m, vb_, w_):
+        v = m.inflow_velocity(vb_, w_)
+        T = m._element_loads(el, vb_, w_, v)[0][2]
+        D = jnp.sqrt(vb_[0] ** 2 + vb_[1] ** 2 + (-vb_[2] - v) ** 2)
+        return v, jnp.abs(rs * v * D - T) / (jnp.abs(T) + 1e-3)
+
+    vbj, wj = tuple(jnp.asarray(a) for a in vb), tuple(jnp.asarray(a) for a in w)
+    for it in (2, 5):
+        v, r = resid(dataclasses.replace(model, inflow_iterations=it), vbj, wj)
+        assert float(v) == pytest.approx(2.125729842, rel=1e-7), it
+        assert float(r) < 1e-10, it
+    # the tangent of the inflow in the state: finite, and central differences agree
+    d = jnp.array([0.3, -0.2, 1.0])
+    v_of = lambda s: model.inflow_velocity(tuple(jnp.asarray(vb) + s * d), w)
+    _, tan = jax.jvp(v_of, (0.0,), (1.0,))
+    fd = (v_of(1e-6) - v_of(-1e-6)) / 2e-6
+    assert float(tan) == pytest.approx(float(fd), rel=1e-5)
+    # random slow states (hover-in), descending and climbing through the disc
+    rng = np.random.default_rng(20261220)
+    n = 512
+    vbs = np.stack([rng.normal(0, 2.0, n), rng.normal(0, 2.0, n), rng.uniform(-6.0, 4.0, n)], -1)
+    ws = np.stack([rng.normal(0, 5.0, n), rng.normal(0, 5.0, n), rng.uniform(30.0, 100.0, n)], -1)
+    _, r = resid(model, tuple(jnp.asarray(vbs.T)), tuple(jnp.asarray(ws.T)))
+    assert float(jnp.max(r)) < 1e-10
 
 
 def test_induced_velocity_derivative_is_the_implicit_functions():

@@ -16,8 +16,12 @@ target (:func:`find_throws.comes_back`), then those within 2 m, then the mean cl
 Two stages. ``--explore`` boomerangs drawn uniformly within the bounds, each flown with
 ``--throws`` random throws in one call (:data:`find_throws.RANGES`, speed up to 32 m/s), the best
 throw by :func:`find_throws.score` then scored on its neighbours; the best of them (or the case's
-own boomerang and throw, if better) starts a (1 + lambda) evolution strategy on scaled
-variables with the one-fifth success rule (step at least ``--sigma-min``). The best candidate
+own boomerang and throw, if better) starts the local search on variables scaled by their step
+scales: a (1 + lambda) evolution strategy with the one-fifth success rule (step at least
+``--sigma-min``), or with ``--method cma`` CMA-ES (:class:`CMA`, ``--lam`` candidates a
+generation, ranked by the fitness; it learns correlated directions). Gradient steps do not
+work here (measured: docs/blade_element.md): the neighbours' catch points are rugged functions
+of the variables. The best candidate
 and its neighbours go to ``--out`` as JSON (geometry fields in the units of
 :data:`jaxboom._cases.MODEL_FIELDS`, throw in m/s, rev/s, degrees).
 """
@@ -106,11 +110,66 @@ def best_throw(build, base_throw, geo: dict, n: int, rng, fly_kw: dict) -> dict 
     return {k: float(v[j]) for k, v in t.items()}
 
 
+class CMA:
+    """Covariance-matrix adaptation (Hansen's CMA-ES, "The CMA Evolution Strategy: A Tutorial",
+    2016, default constants) on variables scaled by their step scales.
+
+    Ranking only: :meth:`tell` takes the candidates best first, so the integer-valued fitness of
+    :func:`evaluate` (ties broken by the mean score) is all it needs. It learns the correlated
+    directions (a faster throw wants less layover, say) that the isotropic (1 + lambda) steps
+    cannot."""
+
+    def __init__(self, mean: np.ndarray, sigma: float, lam: int, rng):
+        n = mean.size
+        self.n, self.lam, self.rng = n, lam, rng
+        self.mean, self.sigma = mean.astype(float), float(sigma)
+        self.mu = lam // 2
+        w = np.log(self.mu + 0.5) - np.log(np.arange(1, self.mu + 1))
+        self.w = w / w.sum()
+        self.mueff = 1.0 / np.sum(self.w**2)
+        self.cs = (self.mueff + 2) / (n + self.mueff + 5)
+        self.ds = 1 + 2 * max(0.0, np.sqrt((self.mueff - 1) / (n + 1)) - 1) + self.cs
+        self.cc = (4 + self.mueff / n) / (n + 4 + 2 * self.mueff / n)
+        self.c1 = 2 / ((n + 1.3) ** 2 + self.mueff)
+        self.cmu = min(1 - self.c1, 2 * (self.mueff - 2 + 1 / self.mueff) / ((n + 2) ** 2 + self.mueff))
+        self.chi = np.sqrt(n) * (1 - 1 / (4 * n) + 1 / (21 * n * n))
+        self.C, self.B, self.D = np.eye(n), np.eye(n), np.ones(n)
+        self.ps, self.pc, self.gen = np.zeros(n), np.zeros(n), 0
+
+    def ask(self) -> np.ndarray:
+        """(lam, n) candidates."""
+        z = self.rng.standard_normal((self.lam, self.n))
+        return self.mean + self.sigma * (z * self.D) @ self.B.T
+
+    def tell(self, ranked: np.ndarray) -> None:
+        """Update from the best ``mu`` candidates (rows, best first)."""
+        y = (ranked[: self.mu] - self.mean) / self.sigma
+        yw = self.w @ y
+        self.mean = self.mean + self.sigma * yw
+        inv_sqrt = self.B @ np.diag(1 / self.D) @ self.B.T
+        self.ps = (1 - self.cs) * self.ps + np.sqrt(self.cs * (2 - self.cs) * self.mueff) * inv_sqrt @ yw
+        self.gen += 1
+        norm = np.linalg.norm(self.ps) / np.sqrt(1 - (1 - self.cs) ** (2 * self.gen))
+        hs = norm < (1.4 + 2 / (self.n + 1)) * self.chi
+        self.pc = (1 - self.cc) * self.pc + hs * np.sqrt(self.cc * (2 - self.cc) * self.mueff) * yw
+        rank_mu = (y.T * self.w) @ y
+        self.C = (
+            (1 - self.c1 - self.cmu) * self.C
+            + self.c1 * (np.outer(self.pc, self.pc) + (1 - hs) * self.cc * (2 - self.cc) * self.C)
+            + self.cmu * rank_mu
+        )
+        self.sigma *= np.exp((self.cs / self.ds) * (np.linalg.norm(self.ps) / self.chi - 1))
+        self.C = (self.C + self.C.T) / 2
+        d2, self.B = np.linalg.eigh(self.C)
+        self.D = np.sqrt(np.clip(d2, 1e-20, None))
+
+
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("case")
     ap.add_argument("--minutes", type=float, default=30.0)
-    ap.add_argument("--lam", type=int, default=4, help="candidates per generation")
+    ap.add_argument("--method", choices=("es", "cma"), default="es", help="(1 + lambda) steps or CMA-ES")
+    ap.add_argument("--lam", type=int, default=4, help="candidates per generation (CMA-ES: 8 or more)")
     ap.add_argument("--sigma", type=float, default=1.0, help="first step, in units of the scales")
     ap.add_argument("--sigma-min", type=float, default=0.3)
     ap.add_argument("--explore", type=int, default=0, help="random boomerangs tried before the local search")
@@ -173,21 +232,39 @@ def main(argv=None) -> None:
             flush=True,
         )
     sigma, gen = a.sigma, 0
+    cma = None
+    if a.method == "cma":
+        cma = CMA(np.array([x[k] / scales[k][0] for k in names]), a.sigma, max(a.lam, 4), rng)
     while time.time() - t0 < 60.0 * a.minutes:
         gen += 1
         wins = 0
-        for _ in range(a.lam):
-            y = dict(x)
-            for k in names:
-                s, lo, hi = scales[k]
-                y[k] = float(np.clip(x[k] + sigma * s * rng.normal(), lo, hi))
-            res = evaluate(build, th, y, fly_kw)
-            tried += 1
-            if res is not None and res[0] >= fit:
-                wins += res[0] > fit
-                x, (fit, ss) = y, res
-        sigma *= np.exp(0.6 * (wins / a.lam - 0.2))  # one-fifth rule
-        sigma = float(np.clip(sigma, a.sigma_min, 3.0))
+        if cma is not None:  # rank the generation, remember the best ever
+            cand = cma.ask()
+            keys = []
+            for row in cand:
+                moved = zip(names, row, strict=True)
+                y = dict(x) | {k: float(np.clip(v * scales[k][0], scales[k][1], scales[k][2])) for k, v in moved}
+                res = evaluate(build, th, y, fly_kw)
+                tried += 1
+                keys.append(res[0] if res is not None else (-1, -1, -np.inf))
+                if res is not None and res[0] > fit:
+                    x, (fit, ss) = y, res
+            order = sorted(range(len(cand)), key=lambda i: keys[i], reverse=True)
+            cma.tell(cand[order])
+            sigma = cma.sigma
+        else:
+            for _ in range(a.lam):
+                y = dict(x)
+                for k in names:
+                    s, lo, hi = scales[k]
+                    y[k] = float(np.clip(x[k] + sigma * s * rng.normal(), lo, hi))
+                res = evaluate(build, th, y, fly_kw)
+                tried += 1
+                if res is not None and res[0] >= fit:
+                    wins += res[0] > fit
+                    x, (fit, ss) = y, res
+            sigma *= np.exp(0.6 * (wins / a.lam - 0.2))  # one-fifth rule
+            sigma = float(np.clip(sigma, a.sigma_min, 3.0))
         print(
             f"gen {gen}: {fit[0]}/27 back, {fit[1]} within 2 m, mean score {-fit[2]:.2f}, sigma {sigma:.2f}"
             f" ({tried} tried, {time.time() - t0:.0f} s)",

@@ -16,11 +16,13 @@ summed over its blade elements (:meth:`Boomerang.elements`), in body axes:
    v = T / (2 rho S sqrt(V_d^2 + (V_n - v)^2)), T = F . z the aerodynamic force along the spin
    axis (a function of v itself), S the disc area, V_d and V_n the in-plane and normal parts of
    the air velocity -v_b. It is solved consistently at every evaluation, with no value lagged
-   from an earlier step: G(v) = 2 rho S v sqrt(V_d^2 + (V_n - v)^2) - T(v) = 0 by one Newton
-   step from v = 0 (dT/dv by forward-mode AD) and secant steps, ``inflow_iterations`` = 5 in
-   all. Measured on 512 random states (speeds ~25 m/s, spin ~70 rad/s, reverse flow
-   included): the largest relative residual |G| / (|T| + 1 mN) is 4e-7 after 5 iterations
-   (7.5e-3 after 4, 3e-12 after 6); the median is 1e-16. Then
+   from an earlier step: G(v) = 2 rho S v sqrt(V_d^2 + (V_n - v)^2) - T(v) = 0. Each iteration
+   evaluates T and its slope at the iterate (AD at v = 0, then secants) and moves to the root of
+   the equation with T linearised there and the (non-monotone) momentum term exact, inside the
+   bracket the signs of G give; after ``inflow_iterations`` (5) it continues until the step is
+   below 1e-10 (1 + |v|). Largest relative residual |G| / (|T| + 1 mN) on 4,096 random slow and
+   descending states (hover-in) 4e-14, on 4,096 fast edgewise ones 1.4e-14 (plain Newton steps,
+   before 2026-12-20: 26 and 0.28; docs/blade_element.md). Then
    - ``"momentum"``: the disc pushes the air opposite to its thrust, v_i = -v (1 + kx g),
      g = (p . w_hat) / length the element's fore-and-aft position (w_hat the in-plane air flow
      direction: the inflow is largest at the rear of the disc);
@@ -58,7 +60,10 @@ from .._checks import check_field
 
 __all__ = ["BladeElement", "INFLOWS", "TIP_LOSSES"]
 
-_SOURCE_MAX_ITERATIONS = 60  # the source-sign inflow's safeguarded continuation (see _solve_inflow)
+_MAX_ITERATIONS = 60  # the inflow solve's safeguarded continuation (see _solve_inflow)
+_STOP = 1e-10  # the inflow solve has converged when its step is below this x (1 + |v|)
+# scalar steps of the momentum equation with the thrust linearised, per outer iteration
+_INNER_ITERATIONS = 30
 
 INFLOWS = ("momentum", "source", "none")
 TIP_LOSSES = ("none", "all", "in_plane")
@@ -84,7 +89,7 @@ class BladeElement(eqx.Module):
         pitching_moment: include the section moment cm (static).
         n_elements: quadrature points per blade, >= 2 (static).
         quadrature: ``"gauss"`` or ``"trapezoid"`` (static).
-        inflow_iterations: Newton and secant steps of the inflow solve, >= 1 (static).
+        inflow_iterations: iterations of the inflow solve before its convergence test, >= 1 (static).
 
     Raises:
         ValueError: an unknown ``inflow``, ``tip_loss`` or ``quadrature``, or an order out of
@@ -192,16 +197,19 @@ class BladeElement(eqx.Module):
     def _solve_inflow(self, el, vb, w):
         """(v, force, moment): the mean inflow and the loads at it.
 
-        G(v) = 2 rho S v sqrt(V_d^2 + (V_n - v)^2) - T(v) = 0: one Newton step from v = 0
-        (dT/dv by forward-mode AD), then secant steps (the slope of T from the last two
-        iterates), ``inflow_iterations`` in all. The loads returned are those at the last
-        iterate: no value is carried over from an earlier evaluation or step.
-
-        With ``inflow="source"`` (positive feedback: T rises with v) the steps are kept in a
-        bracket [lo, hi] with G(lo) < 0 < G(hi) (bisection when a step leaves it) and continue
-        until the step is below 1e-10 (1 + |v|), at most 60; where G also changes sign between
-        0 and -v (roots on both sides of 0, at hover speeds) the inflow is undefined and v is
-        NaN.
+        G(v) = 2 rho S v sqrt(V_d^2 + (V_n - v)^2) - T(v) = 0. Each iteration evaluates the loads
+        at the iterate v_k with the slope of T (forward-mode AD at v = 0, then the secant of the
+        last two iterates). With momentum theory it moves to the root in [lo, hi] of
+        2 rho S u D(u) - T(v_k) - T'(v_k)(u - v_k) (:data:`_INNER_ITERATIONS` scalar safeguarded
+        Newton steps: the momentum term, not monotone in a descent through the disc, is exact),
+        [lo, hi] the bracket with G(lo) < 0 < G(hi) that the iterates' signs of G give. With
+        ``inflow="source"`` (positive feedback: T rises with v) it takes a Newton step on G,
+        bisection when the step leaves the bracket. ``inflow_iterations`` in all, then both
+        continue until the step is below 1e-10 (1 + |v|),
+        at most 60 in all. The loads returned are those at the last iterate: no value is carried
+        over from an earlier evaluation or step. With the source's sign, where G also changes
+        sign between 0 and -v (roots on both sides of 0, at hover speeds) the inflow is
+        undefined and v is NaN.
 
         Derivatives (``jax.lax.custom_root``): the iterations are not differentiated. The
         tangent of the root is the implicit function theorem's, dv = -(dG/dv)^-1 (dG/dp) dp at
@@ -228,15 +236,36 @@ class BladeElement(eqx.Module):
         def residual(v):
             return momentum(v)[0] - loads(v)[0][2]
 
+        def model_root(v, T, slope, lo, hi):
+            """The root u in [lo, hi] of the momentum equation with the thrust linearised at v,
+            M(u) = 2 rho S u D(u) - T - slope (u - v), by safeguarded scalar Newton steps
+            (bisection where a step leaves the bracket): the momentum term, which is not
+            monotone in a descent through the disc, is exact; only T is linearised."""
+
+            def inner(_, c):
+                u, a, b = c
+                mom, D = momentum(u)
+                M = mom - T - slope * (u - v)
+                dM = rs * (D + u * (u - Vn) / D) - slope
+                a = jnp.where(M < 0, u, a)
+                b = jnp.where(M < 0, b, u)
+                step = u - M / jnp.where(dM > floor, dM, floor)
+                ok = (dM > floor) & (step > a) & (step < b)
+                return jnp.where(ok, step, 0.5 * (a + b)), a, b
+
+            return jax.lax.fori_loop(0, _INNER_ITERATIONS, inner, (v, lo, hi))[0]
+
         def newton(v, T, slope, lo, hi):
             """One bracketed Newton/secant step at v (thrust T(v), dT/dv estimate ``slope``)."""
             mom, D = momentum(v)
             G = mom - T
+            if self.inflow != "source":
+                lo = jnp.where(G < 0, v, lo)
+                hi = jnp.where(G < 0, hi, v)
+                return model_root(v, T, slope, lo, hi), lo, hi
             dG = rs * (D + v * (v - Vn) / D) - slope
             dG = jnp.where(dG > floor, dG, floor)
             step = v - G / dG
-            if self.inflow != "source":  # monotone G (dT/dv < 0): plain steps converge (measured)
-                return jnp.clip(step, -vmax, vmax), lo, hi
             lo = jnp.where(G < 0, v, lo)
             hi = jnp.where(G < 0, hi, v)
             return jnp.where((step > lo) & (step < hi), step, 0.5 * (lo + hi)), lo, hi
@@ -248,12 +277,11 @@ class BladeElement(eqx.Module):
             return T, jnp.where(ok, (T - T_prev) / jnp.where(ok, dv, 1.0), slope)
 
         def iterate(_, v):
-            # With the source's sign, a bracket [lo, hi] with G(lo) < 0 < G(hi) (G -> -inf /
-            # +inf at -vmax / +vmax: the momentum term grows as v |v|, the thrust is bounded),
-            # narrowed by the sign of G at every iterate; a step that leaves it is replaced by
-            # the bisection, so that the iteration cannot cycle. (With momentum theory the
-            # plain steps, clipped to +-vmax, converge faster: a bisection after one overshoot
-            # left a residual of 0.3 in 5 steps on one of 64 random states.)
+            # A bracket [lo, hi] with G(lo) < 0 < G(hi) (G -> -inf / +inf at -vmax / +vmax: the
+            # momentum term grows as v |v|, the thrust is bounded), narrowed by the sign of G at
+            # every iterate, so that the iteration cannot cycle: with the source's sign a step
+            # that leaves it is replaced by the bisection; with momentum theory the linearised
+            # equation's root is sought inside it.
             (F, _), (dF, _) = jax.jvp(loads, (v,), (jnp.ones_like(v),))
             T, slope = F[2], dF[2]
             lo, hi = -vmax, vmax
@@ -263,16 +291,18 @@ class BladeElement(eqx.Module):
                 T, slope = secant(v, v_prev, T, slope)
                 v_prev = v
                 v, lo, hi = newton(v, T, slope, lo, hi)
-            if self.inflow != "source":
-                return v
 
-            # The source's sign: positive feedback, dT/dv > 0, and at hover speeds (~3 m/s)
-            # G can fall before it rises (measured on the four-wing case: G'(0) < 0), where
-            # five steps left residuals of 1e-1 and the step size of the flight collapsed.
-            # Continue (bisection-safeguarded) until the step is below 1e-10 (1 + |v|).
+            # G need not be monotone. With the source's sign (positive feedback, dT/dv > 0) at
+            # hover speeds (~3 m/s) G can fall before it rises (measured on the four-wing case:
+            # G'(0) < 0), where five steps left residuals of 1e-1 and the step size of the
+            # flight collapsed. With momentum theory, in a descent through the disc (V_n > 0,
+            # small V_d) the momentum term falls to 0 at v = V_n and G is flat or falls there
+            # (measured, a 0.13 kg `vee` hovering down: five plain Newton steps on G left a
+            # thrust residual of 28 N, three 443 N). Both continue (safeguarded) until the step
+            # is small.
             def more(c):
                 v, v_prev, *_, k = c
-                return (k < _SOURCE_MAX_ITERATIONS) & jnp.any(jnp.abs(v - v_prev) > 1e-10 * (1 + jnp.abs(v)))
+                return (k < _MAX_ITERATIONS) & jnp.any(jnp.abs(v - v_prev) > _STOP * (1 + jnp.abs(v)))
 
             def once(c):
                 v, v_prev, T, slope, lo, hi, k = c
