@@ -205,8 +205,7 @@ class BladeElement(eqx.Module):
         [lo, hi] the bracket with G(lo) < 0 < G(hi) that the iterates' signs of G give. With
         ``inflow="source"`` (positive feedback: T rises with v) it takes a Newton step on G,
         bisection when the step leaves the bracket. ``inflow_iterations`` in all, then both
-        continue until the step is below 1e-10 (1 + |v|),
-        at most 60 in all. The loads returned are those at the last iterate: no value is carried
+        continue until the step is below 1e-10 (1 + |v|), at most 60 in all. The loads returned are those at the last iterate: no value is carried
         over from an earlier evaluation or step. With the source's sign, where G also changes
         sign between 0 and -v (roots on both sides of 0, at hover speeds) the inflow is
         undefined and v is NaN.
