@@ -86,6 +86,15 @@ def test_body_preset_in_float32():
     assert abs(s32["far_m"] - s64["far_m"]) < 0.02
 
 
+def test_inflow_stopping_rule_is_floored_at_the_dtype_resolution():
+    """The blade-element inflow solve continues until its step is below 1e-10 (1 + |v|): out of
+    reach in float32, where it is floored at 8 machine epsilons."""
+    from jaxboom.models.bem import _stop_tol
+
+    assert _stop_tol(jnp.float64) == 1e-10
+    assert _stop_tol(jnp.float32) == pytest.approx(8 * np.finfo(np.float32).eps)
+
+
 def test_fit_stopping_rule_is_floored_at_the_dtype_resolution():
     """Regression: in float32 LM could never meet ftol=1e-12 (nor its 1e-12 step test) and ran
     to max_iter unconverged on jax 0.7.2; both are floored at ten machine epsilons now."""

@@ -62,6 +62,13 @@ __all__ = ["BladeElement", "INFLOWS", "TIP_LOSSES"]
 
 _MAX_ITERATIONS = 60  # the inflow solve's safeguarded continuation (see _solve_inflow)
 _STOP = 1e-10  # the inflow solve has converged when its step is below this x (1 + |v|)
+
+
+def _stop_tol(dtype) -> float:
+    """The inflow solve's relative step tolerance: :data:`_STOP`, floored at 8 epsilons of ``dtype``."""
+    return max(_STOP, 8 * float(jnp.finfo(dtype).eps))
+
+
 # scalar steps of the momentum equation with the thrust linearised, per outer iteration
 _INNER_ITERATIONS = 30
 
@@ -205,8 +212,9 @@ class BladeElement(eqx.Module):
         [lo, hi] the bracket with G(lo) < 0 < G(hi) that the iterates' signs of G give. With
         ``inflow="source"`` (positive feedback: T rises with v) it takes a Newton step on G,
         bisection when the step leaves the bracket. ``inflow_iterations`` in all, then both
-        continue until the step is below 1e-10 (1 + |v|), at most 60 in all. The loads returned are those at the last iterate: no value is carried
-        over from an earlier evaluation or step. With the source's sign, where G also changes
+        continue until the step is below 1e-10 (1 + |v|) (:func:`_stop_tol`), at most 60 in
+        all. The loads returned are those at the last iterate: no value is carried over from an
+        earlier evaluation or step. With the source's sign, where G also changes
         sign between 0 and -v (roots on both sides of 0, at hover speeds) the inflow is
         undefined and v is NaN.
 
@@ -298,10 +306,14 @@ class BladeElement(eqx.Module):
             # small V_d) the momentum term falls to 0 at v = V_n and G is flat or falls there
             # (measured, a 0.13 kg `vee` hovering down: five plain Newton steps on G left a
             # thrust residual of 28 N, three 443 N). Both continue (safeguarded) until the step
-            # is small.
+            # is small: 1e-10 (1 + |v|), or 8 machine epsilons where that is coarser (in float32
+            # 1e-10 is out of reach: an iterate that alternates between neighbouring floats
+            # would run all 60 iterations; measured, the `vee` flies the same, 0.4-0.5 s warm).
+            stop = _stop_tol(jnp.result_type(v))
+
             def more(c):
                 v, v_prev, *_, k = c
-                return (k < _MAX_ITERATIONS) & jnp.any(jnp.abs(v - v_prev) > _STOP * (1 + jnp.abs(v)))
+                return (k < _MAX_ITERATIONS) & jnp.any(jnp.abs(v - v_prev) > stop * (1 + jnp.abs(v)))
 
             def once(c):
                 v, v_prev, T, slope, lo, hi, k = c
