@@ -266,15 +266,13 @@ class BladeElement(eqx.Module):
             """One bracketed Newton/secant step at v (thrust T(v), dT/dv estimate ``slope``)."""
             mom, D = momentum(v)
             G = mom - T
+            lo = jnp.where(G < 0, v, lo)
+            hi = jnp.where(G < 0, hi, v)
             if self.inflow != "source":
-                lo = jnp.where(G < 0, v, lo)
-                hi = jnp.where(G < 0, hi, v)
                 return model_root(v, T, slope, lo, hi), lo, hi
             dG = rs * (D + v * (v - Vn) / D) - slope
             dG = jnp.where(dG > floor, dG, floor)
             step = v - G / dG
-            lo = jnp.where(G < 0, v, lo)
-            hi = jnp.where(G < 0, hi, v)
             return jnp.where((step > lo) & (step < hi), step, 0.5 * (lo + hi)), lo, hi
 
         def secant(v, v_prev, T_prev, slope):
