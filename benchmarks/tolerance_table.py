@@ -12,7 +12,9 @@ catch-point movement per m/s, rev/s, degree) is compared with central difference
 independent flights at the table's tolerance, at two steps h and h/2; their spread says how
 well the difference quotient itself is determined. Reported: the largest difference over the
 table's entries relative to its column's length (``rel_col``) and relative to each entry
-(``rel_entry``). Target: 1e-3. Prints a table and writes JSON. Tests never run this.
+(``rel_entry``), and each entry against the Richardson extrapolation (4 D(h/2) - D(h)) / 3 of
+the two quotients (their h^2 truncation removed). Target: 1e-3. Prints a table and writes
+JSON. Tests never run this.
 """
 
 from __future__ import annotations
@@ -57,6 +59,7 @@ def measure(interp: str, rtol: float, table_rtol, free=("speed", "spin", "layove
             fds.append((catch(**{k: x + h}) - catch(**{k: x - h})) / (2 * h))
         j = np.asarray(res.jacobian[:, i])
         fd = fds[1]
+        rich = (4 * fds[1] - fds[0]) / 3
         cols[k] = dict(
             jacobian=j.tolist(),
             fd_h=fds[0].tolist(),
@@ -64,6 +67,9 @@ def measure(interp: str, rtol: float, table_rtol, free=("speed", "spin", "layove
             rel_col=float(np.abs(j - fd).max() / np.linalg.norm(fd)),
             rel_entry=float((np.abs(j - fd) / np.abs(fd)).max()),
             fd_spread=float(np.abs(fds[0] - fds[1]).max() / np.linalg.norm(fd)),
+            # Richardson: the h^2 term of the central quotient removed, (4 D(h/2) - D(h)) / 3
+            fd_richardson=rich.tolist(),
+            rel_entry_richardson=float((np.abs(j - rich) / np.abs(rich)).max()),
         )
     return dict(
         interpolation=interp,
@@ -90,8 +96,8 @@ def main():
         interp, rtol, trt = c.split(":")
         rows.append(measure(interp, float(rtol), None if trt == "none" else float(trt)))
     head = ("polar", "rtol", "table", "aim s", "variable", "table (m per unit)", "central diff", "rel_col")
-    head += ("rel_entry", "fd spread")
-    widths = (6, 7, 7, 6, 9, 22, 22, 8, 9, 9)
+    head += ("rel_entry", "fd spread", "rel_entry (Richardson)")
+    widths = (6, 7, 7, 6, 9, 22, 22, 8, 9, 9, 22)
     print(" ".join(f"{h:>{w}}" for h, w in zip(head, widths, strict=True)))
     for r in rows:
         trt = "solve" if r["table_rtol"] is None else f"{r['table_rtol']:.0e}"
@@ -101,6 +107,7 @@ def main():
                 f"{r['interpolation']:>6} {r['rtol']:7.0e} {trt:>7} {r['aim_s']:6.1f} {k:>9}"
                 f" {j[0]:10.5f} {j[1]:10.5f}  {fd[0]:10.5f} {fd[1]:10.5f}"
                 f" {c['rel_col']:8.1e} {c['rel_entry']:9.1e} {c['fd_spread']:9.1e}"
+                f" {c['rel_entry_richardson']:22.1e}"
             )
     out = pathlib.Path(a.out)
     out.parent.mkdir(parents=True, exist_ok=True)

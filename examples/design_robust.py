@@ -7,12 +7,14 @@ the `quad`'s perturbed throws come back). ``jaxboom.design(objective="accuracy")
 mean squared distance of the catch point from the thrower (saturating at 5 m, as the event's
 rings do) over a cloud of 256 such throws, flown as one vmapped, differentiated batch at every
 step, by moving the blade pitch and coning and the nominal layover (the speed mostly shifts the
-mean catch point, which the start already has at the thrower).
+mean catch point, which the start already has at the thrower), with Levenberg-Marquardt steps
+(``method="gauss-newton"``; ``--method adam`` for the first-order steps).
 The design is then measured on 4096 fresh throws that the optimiser never saw (another seed).
 Prints before and after, and draws both nominal flights and the two catch-point clouds.
 
     python examples/design_robust.py [--train 256] [--test 4096] [--steps 8] [--errors 0.5]
-                                     [--learning-rate 0.004] [--out docs/design_robust.png]
+                                     [--method gauss-newton] [--learning-rate 0.004]
+                                     [--out docs/design_robust.png]
 
 ``--errors`` scales every standard deviation of ``jb.THROW_ERRORS``.
 
@@ -54,7 +56,8 @@ def main():
     ap.add_argument("--test", type=int, default=4096)
     ap.add_argument("--steps", type=int, default=8)
     ap.add_argument("--errors", type=float, default=0.5, help="factor on every release error")
-    ap.add_argument("--learning-rate", type=float, default=0.004)
+    ap.add_argument("--learning-rate", type=float, default=0.004, help="Adam's (--method adam)")
+    ap.add_argument("--method", choices=("adam", "gauss-newton"), default="gauss-newton")
     ap.add_argument("--out", default="docs/design_robust.png")
     args = ap.parse_args()
     errors = {k: v * args.errors for k, v in jb.THROW_ERRORS.items()}
@@ -68,6 +71,7 @@ def main():
         n_throws=args.train,
         steps=args.steps,
         learning_rate=args.learning_rate,
+        method=args.method,
         throw_errors=errors,
         integrator=integ,
         progress=True,
@@ -107,6 +111,7 @@ def main():
         n_test=args.test,
         errors=errors,
         learning_rate=args.learning_rate,
+        method=args.method,
     )
     if args.out:
         from jaxboom.plotting import have_matplotlib, new_figure

@@ -33,6 +33,13 @@ the best *feasible* iterate (penalties zero and the flights returned), or, when 
 feasible, the one with the lowest penalised objective, with a message saying so. A step after
 which the flights no longer return is rejected: the iterate goes halfway back towards the last
 good one, Adam's moments are reset there, and the learning rate is halved from then on.
+
+For ``"accuracy"``, ``method="gauss-newton"`` uses the same Jacobian for Levenberg-Marquardt
+steps instead: the saturating loss is majorised by a weighted sum of squares of the catch
+points' offsets (iteratively reweighted least squares, :func:`_accuracy_system`), each trial
+solves the damped normal equations, and a trial is kept only if it lowers the objective
+without losing returns (else the damping is raised fourfold and the step retried from the last
+kept point; kept steps lower it threefold).
 """
 
 from __future__ import annotations
@@ -201,7 +208,7 @@ class DesignResult(NamedTuple):
             height after its far point (a cloud: 95% of its flights, or as many as at the start
             less 2 points if fewer, but at least half). A step that returns less often than that
             is rejected and halved back.
-        iterations: Adam steps taken.
+        iterations: steps taken (Adam steps, or Levenberg-Marquardt trials).
         history: (objective, penalty) at every iterate, start first.
         message: plain words.
     """
@@ -262,6 +269,65 @@ def _check_errors(who: str, errors) -> dict:
     return dict(errors)
 
 
+#: Levenberg-Marquardt: the starting damping (times the normal matrix's diagonal), and the
+#: damping past which a rejected step ends the search (the linear model no longer predicts)
+_LM_DAMPING = 1.0
+_LM_MAX_DAMPING = 1e6
+METHODS = ("adam", "gauss-newton")
+
+
+def _accuracy_system(m, jac, target, min_range, min_height, penalty):
+    """Gauss-Newton normal equations (A, g) of the accuracy objective in s.
+
+    The objective is (1/n) sum_i l(d_i^2) + (penalty / n) sum_i sum_c relu(c_i)^2, with the
+    saturating loss l(q) = S^2 (1 - exp(-q / S^2)), d_i = |p_i - catch| and c_i the constraint
+    violations (min_range - range_i, min_height - low_i). Since l is concave in q,
+    l(|e_i + J_i delta|^2) <= l(d_i^2) + w_i (|e_i + J_i delta|^2 - d_i^2) with w_i = l'(d_i^2)
+    = exp(-d_i^2 / S^2) (iteratively reweighted least squares: a majoriser of the loss), so the
+    model of the objective is quadratic in delta: objective + 2 g.delta + delta.A.delta, with
+    A = (1/n) sum_i w_i J_i^T J_i (+ the active constraints' rows) and g = (1/n) sum_i w_i J_i^T e_i.
+    ``m``: (n, 8) metrics, ``jac``: (n, 8, k) their derivatives in s.
+    """
+    n = m.shape[0]
+    e = m[:, 1:3] - target
+    je = jac[:, 1:3, :]
+    w = jnp.exp(-jnp.sum(e**2, -1) / ACCURACY_SCALE**2)
+    a = jnp.einsum("n,nik,nil->kl", w, je, je) / n
+    g = jnp.einsum("n,ni,nik->k", w, e, je) / n
+    for bound, col in ((min_range, 4), (min_height, 6)):
+        if bound is not None:
+            r = jax.nn.relu(bound - m[:, col])
+            jr = -jnp.where(r > 0, 1.0, 0.0)[:, None] * jac[:, col, :]
+            a = a + penalty * jnp.einsum("nk,nl->kl", jr, jr) / n
+            g = g + penalty * jnp.einsum("n,nk->k", r, jr) / n
+    return a, g
+
+
+def _lm_step(system, lam):
+    """The damped Gauss-Newton step -(A + lam diag(A))^-1 g (Marquardt's scaling; a floor of
+    1e-9 of the largest diagonal entry for a variable that the flights do not feel)."""
+    a, g = (np.asarray(v, float) for v in system)
+    d = np.diag(a)
+    d = np.maximum(d, 1e-9 * max(float(d.max()), 1e-300))
+    try:
+        return jnp.asarray(-np.linalg.solve(a + lam * np.diag(d), g))
+    except np.linalg.LinAlgError:
+        return jnp.asarray(-g / (lam * d))
+
+
+def _check_cloud(who: str, cloud) -> Throw:
+    """A batched :class:`Throw` of release offsets, one row per throw of the cloud."""
+    if not isinstance(cloud, Throw):
+        raise TypeError(f"{who}: cloud must be a jaxboom.Throw of release offsets, got {type(cloud).__name__}")
+    cols = [np.asarray(v, float) for v in cloud]
+    n = max((c.size for c in cols if c.ndim), default=0)
+    if n == 0 or any(c.ndim > 1 or (c.ndim == 1 and c.size != n) for c in cols):
+        raise ValueError(f"{who}: cloud's fields must be 1-d arrays of one length (or scalars), one entry per throw")
+    if not all(np.all(np.isfinite(c)) for c in cols):
+        raise ValueError(f"{who}: cloud has non-finite offsets")
+    return Throw(*(jnp.asarray(np.broadcast_to(c, (n,))) for c in cols))
+
+
 def _resolve_case(who: str, case) -> Case:
     if isinstance(case, Case):
         return case
@@ -302,6 +368,8 @@ def design(
     seed: int = 0,
     steps: int = 30,
     learning_rate: float = 0.02,
+    method: str = "adam",
+    cloud: Throw | None = None,
     penalty: float = 100.0,
     t_max: float | None = None,
     save_dt: float = 0.01,
@@ -343,9 +411,17 @@ def design(
         throw_errors: standard deviations of the cloud's release errors (default
             :data:`THROW_ERRORS`).
         seed: the cloud's random seed.
-        steps: Adam steps.
+        steps: Adam steps, or Levenberg-Marquardt trials (each one flight of the cloud with its
+            tangents, accepted or not).
         learning_rate: Adam's, in the unbounded variable s (a step of 1 in s crosses the whole
-            box).
+            box); not used by ``"gauss-newton"``.
+        method: ``"adam"`` (normalised gradient steps, any objective) or ``"gauss-newton"``
+            (``"accuracy"`` only: Levenberg-Marquardt on the cloud's catch points, with the
+            saturating loss as iteratively reweighted least squares; a trial that does not lower
+            the objective, or that loses returns, is rejected and the damping raised).
+        cloud: explicit release offsets (a batched :class:`Throw` of differences from ``throw``,
+            one entry per throw; ``height`` and ``blade_angle`` too) in place of the random cloud
+            of ``n_throws``, ``throw_errors`` and ``seed``: e.g. a grid of throw errors.
         penalty: weight of the squared constraint violations, objective units per m^2.
         t_max: s, the longest flight (default the case's ``t_max`` + 4 s).
         save_dt: s between the dense saves that the catch is interpolated from.
@@ -363,7 +439,8 @@ def design(
         ValueError: an unknown or repeated field; bounds that are not finite pairs with lo < hi
             or that exclude the start; an unknown objective; non-positive ``steps``,
             ``n_throws``, ``learning_rate``, ``penalty``, ``return_radius``, ``t_max`` or
-            ``save_dt``; a bad ``catch``.
+            ``save_dt``; a bad ``catch`` or ``cloud``; an unknown ``method``, or
+            ``"gauss-newton"`` for an objective other than ``"accuracy"``.
 
     Example:
         >>> case = jb.load_case("quad", n_elements=4, inflow_iterations=4)   # coarse quadrature, for speed
@@ -409,6 +486,15 @@ def design(
         check_scalar("design", "min_height", min_height, lo=0.0, lo_open=False)
     t_max = float(case.t_max) + 4.0 if t_max is None else t_max
     check_scalar("design", "t_max", t_max, lo=0.0)
+    if method not in METHODS:
+        raise ValueError(f"design: method must be one of {METHODS}, got {method!r}")
+    if method == "gauss-newton" and objective != "accuracy":
+        raise ValueError('design: method="gauss-newton" needs objective="accuracy" (a sum of squares)')
+    if cloud is not None:
+        cloud = _check_cloud("design", cloud)
+        if n_throws is not None and n_throws != cloud.speed.shape[0]:
+            raise ValueError(f"design: n_throws={n_throws} but the cloud has {cloud.speed.shape[0]} throws")
+        n_throws = cloud.speed.shape[0]
     if n_throws is None:
         n_throws = 256 if objective == "accuracy" else 1
     n_throws = check_count("design", "n_throws", n_throws)
@@ -426,7 +512,7 @@ def design(
     prob = _Problem(
         rebuild=rebuild,
         throw=Throw(*(jnp.asarray(v, float) for v in throw)),
-        perturb=None if n_throws == 1 else _perturbations(n_throws, errors, seed),
+        perturb=cloud if cloud is not None else (None if n_throws == 1 else _perturbations(n_throws, errors, seed)),
         lo=lo,
         hi=hi,
         target=jnp.asarray(c, float),
@@ -461,6 +547,13 @@ def design(
 
     opt = optax.adam(learning_rate)
     state = opt.init(s)
+    good, lam = None, _LM_DAMPING
+
+    @jax.jit
+    def lm_system(m_arr, jac):
+        # Gauss-Newton normal equations of the objective in s (see _accuracy_system)
+        return _accuracy_system(m_arr, jac, prob.target, min_r, min_height, penalty)
+
     need = 1.0 if n_throws == 1 else 0.95
     history, best, start = [], None, None
     s_good, halvings, keep, lr_scale = None, 0, need, 1.0
@@ -491,6 +584,16 @@ def design(
                 best = entry
         if it == steps:
             break
+        if method == "gauss-newton":
+            if good is None or (ok and tot < good[0]):  # accepted: the model held, trust it further
+                lam = lam if good is None else lam / 3.0
+                good = (tot, s, m, found, jac)
+            else:  # rejected (higher, non-finite or losing returns): a shorter, steeper step
+                lam *= 4.0
+                if lam > _LM_MAX_DAMPING:
+                    break
+            s = good[1] + _lm_step(lm_system(good[2], good[4]), lam)
+            continue
         if not ok and s_good is not None:  # the step lost the return: go halfway back, keep Adam's state
             halvings += 1
             if halvings > 8:

@@ -290,15 +290,13 @@ def test_multistart_moves_on_when_a_start_stalls(monkeypatch):
 @pytest.mark.slow
 def test_tolerance_table_at_a_tight_table_rtol_matches_central_differences():
     """With the table's flight at rtol 1e-11 (``table_rtol``), its columns are near central
-    differences of flights at the same tolerance (relative to the column's length). The setting
-    of ``benchmarks/tolerance_table.py`` (measured there: 1.2e-4, 4.7e-4 and 8.5e-4 for speed,
-    spin and layover; at the solve's rtol 1e-6, 1-5%: the step-size controller watches the
-    flight, not its tangents). The test checks the layover column, the nearest to the issue's
-    1e-3. Since the body flights' stages are rolled (2026-12-19; same tableau, other rounding)
-    it measures **1.02e-3** (the difference quotients themselves agree to 1e-6 whether flown
-    alone or in the table's 4-lane width), so the issue's 1e-3 is missed by 2% for this column;
-    the bound below is the measured accuracy with a margin, which still fails a wrong
-    derivative (at rtol 1e-6 the same column is off by 1-5%)."""
+    differences of flights at the same tolerance (relative to the column's length): the issue's
+    1e-3. The setting of ``benchmarks/tolerance_table.py`` (measured there, 2026-12-20 after the
+    inflow fix: 1.1e-4, 2.9e-4 and 8.4e-4 for speed, spin and layover; at the solve's rtol 1e-6,
+    1-5%: the step-size controller watches the flight, not its tangents). The test checks the
+    layover column, the nearest to the bound (before the inflow fix, with an unconverged inflow
+    in the hover-in, it measured 1.02e-3 and the bound was 1.5e-3); a wrong derivative misses by
+    far more (at rtol 1e-6 the same column is off by 1-5%)."""
     case = jb.load_case("quad", n_elements=4)
     guess = case.throw.replace(speed=float(case.throw.speed) * 1.03)
     free = ("speed", "spin", "layover")
@@ -314,4 +312,4 @@ def test_tolerance_table_at_a_tight_table_rtol_matches_central_differences():
         i = free.index(k)
         x = float(getattr(res.throw, k))
         fd = (catch(**{k: x + h}) - catch(**{k: x - h})) / (2 * h)
-        assert np.abs(res.jacobian[:, i] - fd).max() < 1.5e-3 * np.linalg.norm(fd), (k, res.jacobian[:, i], fd)
+        assert np.abs(res.jacobian[:, i] - fd).max() < 1e-3 * np.linalg.norm(fd), (k, res.jacobian[:, i], fd)

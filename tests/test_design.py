@@ -11,6 +11,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import jaxboom as jb
 from jaxboom._cases import MODEL_FIELDS, model_builder
@@ -141,6 +143,79 @@ def test_a_custom_objective_is_the_builtin_when_it_says_the_same(fast, case):
     assert res.values == pytest.approx(fast.values)
 
 
+def _linear_objective(m0, jac, target, min_range, min_height, penalty):
+    """The accuracy objective of metrics m0 + jac . s (what _accuracy_system linearises)."""
+    s2 = jb._design.ACCURACY_SCALE**2
+
+    def obj(s):
+        m = m0 + jac @ s
+        d2 = jnp.sum((m[:, 1:3] - target) ** 2, -1)
+        o = jnp.mean(s2 * -jnp.expm1(-d2 / s2))
+        for bound, col in ((min_range, 4), (min_height, 6)):
+            if bound is not None:
+                o = o + penalty * jnp.mean(jax.nn.relu(bound - m[:, col]) ** 2)
+        return o
+
+    return obj
+
+
+@given(seed=st.integers(0, 2**31 - 1), with_penalties=st.booleans())
+@settings(max_examples=25, deadline=None)
+def test_gauss_newton_system_is_the_gradient_and_a_majoriser(seed, with_penalties):
+    """(A, g) of the accuracy objective: 2 g is its gradient in s, A the Gauss-Newton matrix with
+    the weights frozen (half the Hessian of that weighted sum of squares), and, without
+    penalties, O + 2 g.d + d.A.d bounds the objective of the linearised catch points from above
+    (the saturating loss is concave in d^2): the property Levenberg-Marquardt's descent rests on."""
+    rng = np.random.default_rng(seed)
+    n, k = 7, 3
+    m0 = rng.normal(0, 1, (n, 8)) * np.array([1, 3, 3, 1, 4, 1, 0.5, 1]) + np.array([6, 0, 0, 0, 16, 5, 1, 8])
+    jac = rng.normal(0, 2, (n, 8, k))
+    target = np.array([0.3, -0.2])
+    args = (15.5, 1.2, 100.0) if with_penalties else (None, None, 100.0)
+    a, g = jb._design._accuracy_system(jnp.asarray(m0), jnp.asarray(jac), jnp.asarray(target), *args)
+    obj = _linear_objective(jnp.asarray(m0), jnp.asarray(jac), jnp.asarray(target), *args)
+    z = jnp.zeros(k)
+    np.testing.assert_allclose(2 * np.asarray(g), np.asarray(jax.grad(obj)(z)), rtol=1e-10, atol=1e-12)
+    np.testing.assert_allclose(np.asarray(a), np.asarray(a).T, rtol=1e-12, atol=1e-14)
+    assert np.linalg.eigvalsh(np.asarray(a)).min() >= -1e-12
+    # A with the weights frozen: half the Hessian of (1/n) sum w |e + J s|^2 (+ active penalties)
+    e0 = m0[:, 1:3] - target
+    w = np.exp(-np.sum(e0**2, -1) / jb._design.ACCURACY_SCALE**2)
+
+    def frozen(s):
+        m = jnp.asarray(m0) + jnp.asarray(jac) @ s
+        o = jnp.mean(w * jnp.sum((m[:, 1:3] - target) ** 2, -1))
+        for bound, col in ((args[0], 4), (args[1], 6)):
+            if bound is not None:
+                act = jnp.asarray(bound - m0[:, col] > 0, float)
+                o = o + args[2] * jnp.mean(act * (bound - m[:, col]) ** 2)
+        return o
+
+    np.testing.assert_allclose(np.asarray(a), 0.5 * np.asarray(jax.hessian(frozen)(z)), rtol=1e-10, atol=1e-12)
+    if not with_penalties:
+        o0 = float(obj(z))
+        for d in rng.normal(0, 1, (20, k)) * 10.0 ** rng.uniform(-3, 1, (20, 1)):
+            model = o0 + 2 * float(g @ d) + float(d @ a @ d)
+            assert float(obj(jnp.asarray(d))) <= model + 1e-10 * (1 + abs(model))
+
+
+def test_design_rejects_a_bad_method_and_cloud(case):
+    """Clear errors: an unknown method, Gauss-Newton for a non-least-squares objective, clouds
+    of ragged or non-finite offsets, and an n_throws that contradicts the cloud."""
+    with pytest.raises(ValueError, match="method must be one of"):
+        jb.design(case, objective="accuracy", method="newton")
+    with pytest.raises(ValueError, match='needs objective="accuracy"'):
+        jb.design(case, objective="fast_catch", method="gauss-newton")
+    with pytest.raises(TypeError, match="cloud must be a jaxboom.Throw"):
+        jb.design(case, objective="accuracy", cloud={"speed": [1.0]})
+    with pytest.raises(ValueError, match="1-d arrays of one length"):
+        jb.design(case, objective="accuracy", cloud=jb.Throw(speed=np.zeros(3), spin=np.zeros(2)))
+    with pytest.raises(ValueError, match="non-finite"):
+        jb.design(case, objective="accuracy", cloud=jb.Throw(speed=np.array([0.0, np.nan]), spin=0.0))
+    with pytest.raises(ValueError, match="n_throws=5 but the cloud has 2"):
+        jb.design(case, objective="accuracy", n_throws=5, cloud=jb.Throw(speed=np.zeros(2), spin=0.0))
+
+
 @pytest.mark.slow
 def test_accuracy_on_a_cloud_matches_catch_cloud(case):
     """The cloud flown inside design is catch_cloud's cloud of the same seed (same flights).
@@ -155,6 +230,17 @@ def test_accuracy_on_a_cloud_matches_catch_cloud(case):
     expect = float(np.mean(s2 * (1 - np.exp(-(cloud.catch_error_m**2) / s2))))  # the saturating loss
     assert res.objective_start == pytest.approx(expect, rel=1e-3)
     assert res.metrics.catch_error_m.shape == (4,)
+    # the same offsets as an explicit cloud, with Levenberg-Marquardt steps (same compilation):
+    # the same start, and the result never worse than it (a trial that does not lower it is rejected)
+    offsets = jb._design._perturbations(4, jb.THROW_ERRORS, 3)
+    zero = np.zeros(4)
+    cloud = jb.Throw(*(np.asarray(v) for v in offsets[:6]), height=zero, blade_angle=zero)
+    gn = jb.design(
+        case, objective="accuracy", free=("pitch", "layover"), cloud=cloud, steps=3, t_max=12.0, method="gauss-newton"
+    )
+    assert gn.objective_start == pytest.approx(res.objective_start, rel=1e-12)
+    assert gn.feasible and gn.objective < gn.objective_start, gn.history
+    assert gn.iterations == 3 and len(gn.history) == 4
 
 
 def test_docstring_example_of_design(fast, run_docstring_examples):
