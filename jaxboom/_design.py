@@ -38,8 +38,8 @@ For ``"accuracy"``, ``method="gauss-newton"`` uses the same Jacobian for Levenbe
 steps instead: the saturating loss is majorised by a weighted sum of squares of the catch
 points' offsets (iteratively reweighted least squares, :func:`_accuracy_system`), each trial
 solves the damped normal equations, and a trial is kept only if it lowers the objective
-without losing returns (else the damping is raised fourfold and the step retried from the last
-kept point; kept steps lower it threefold).
+without losing returns (else the step is retried from the last kept point with more damping;
+the damping follows Nielsen's rule on the ratio of the actual to the predicted decrease).
 """
 
 from __future__ import annotations
@@ -304,15 +304,17 @@ def _accuracy_system(m, jac, target, min_range, min_height, penalty):
 
 
 def _lm_step(system, lam):
-    """The damped Gauss-Newton step -(A + lam diag(A))^-1 g (Marquardt's scaling; a floor of
-    1e-9 of the largest diagonal entry for a variable that the flights do not feel)."""
+    """The damped Gauss-Newton step delta = -(A + lam diag(A))^-1 g (Marquardt's scaling; a
+    floor of 1e-9 of the largest diagonal entry for a variable that the flights do not feel),
+    and the decrease of the objective that the model O + 2 g.delta + delta.A.delta predicts."""
     a, g = (np.asarray(v, float) for v in system)
     d = np.diag(a)
     d = np.maximum(d, 1e-9 * max(float(d.max()), 1e-300))
     try:
-        return jnp.asarray(-np.linalg.solve(a + lam * np.diag(d), g))
+        step = -np.linalg.solve(a + lam * np.diag(d), g)
     except np.linalg.LinAlgError:
-        return jnp.asarray(-g / (lam * d))
+        step = -g / (lam * d)
+    return jnp.asarray(step), float(-(2 * g @ step + step @ a @ step))
 
 
 def _check_cloud(who: str, cloud) -> Throw:
@@ -547,7 +549,7 @@ def design(
 
     opt = optax.adam(learning_rate)
     state = opt.init(s)
-    good, lam = None, _LM_DAMPING
+    good, lam, nu, predicted = None, _LM_DAMPING, 2.0, 0.0
 
     @jax.jit
     def lm_system(m_arr, jac):
@@ -585,14 +587,19 @@ def design(
         if it == steps:
             break
         if method == "gauss-newton":
-            if good is None or (ok and tot < good[0]):  # accepted: the model held, trust it further
-                lam = lam if good is None else lam / 3.0
+            # Nielsen's damping update (Madsen, Nielsen & Tingleff 2004, "Methods for non-linear
+            # least squares problems", sec. 3.2), on the gain ratio of actual to predicted decrease
+            if good is None or (ok and tot < good[0]):  # kept: trust the model as far as it held
+                if good is not None:
+                    gain = (good[0] - tot) / max(predicted, 1e-300)
+                    lam, nu = lam * max(1.0 / 3.0, 1.0 - (2.0 * min(gain, 1.0) - 1.0) ** 3), 2.0
                 good = (tot, s, m, found, jac)
             else:  # rejected (higher, non-finite or losing returns): a shorter, steeper step
-                lam *= 4.0
+                lam, nu = lam * nu, nu * 2.0
                 if lam > _LM_MAX_DAMPING:
                     break
-            s = good[1] + _lm_step(lm_system(good[2], good[4]), lam)
+            step, predicted = _lm_step(lm_system(good[2], good[4]), lam)
+            s = good[1] + step
             continue
         if not ok and s_good is not None:  # the step lost the return: go halfway back, keep Adam's state
             halvings += 1

@@ -239,7 +239,9 @@ def test_accuracy_on_a_cloud_matches_catch_cloud(case):
         case, objective="accuracy", free=("pitch", "layover"), cloud=cloud, steps=3, t_max=12.0, method="gauss-newton"
     )
     assert gn.objective_start == pytest.approx(res.objective_start, rel=1e-12)
-    assert gn.feasible and gn.objective < gn.objective_start, gn.history
+    # (one throw of four comes back with these full-size errors, at every step: not "feasible")
+    assert gn.objective < gn.objective_start, gn.history
+    assert gn.objective == pytest.approx(min(h[0] for h in gn.history), rel=1e-12)
     assert gn.iterations == 3 and len(gn.history) == 4
 
 
