@@ -14,6 +14,7 @@ Prints before and after, and draws both nominal flights and the two catch-point 
 
     python examples/design_robust.py [--train 256] [--test 4096] [--steps 8] [--errors 0.5]
                                      [--method gauss-newton] [--learning-rate 0.004]
+                                     [--free pitch,coning,layover]
                                      [--out docs/design_robust.png]
 
 ``--errors`` scales every standard deviation of ``jb.THROW_ERRORS``.
@@ -58,8 +59,10 @@ def main():
     ap.add_argument("--errors", type=float, default=0.5, help="factor on every release error")
     ap.add_argument("--learning-rate", type=float, default=0.004, help="Adam's (--method adam)")
     ap.add_argument("--method", choices=("adam", "gauss-newton"), default="gauss-newton")
+    ap.add_argument("--free", default=",".join(FREE), help="comma-separated fields to design")
     ap.add_argument("--out", default="docs/design_robust.png")
     args = ap.parse_args()
+    free = tuple(args.free.split(","))
     errors = {k: v * args.errors for k, v in jb.THROW_ERRORS.items()}
     case = jb.load_case("quad", n_elements=4, inflow_iterations=4)
     integ = jb.Integrator(rtol=1e-4, atol=1e-4)
@@ -67,7 +70,7 @@ def main():
     res = jb.design(
         case,
         objective="accuracy",
-        free=FREE,
+        free=free,
         n_throws=args.train,
         steps=args.steps,
         learning_rate=args.learning_rate,
@@ -79,7 +82,7 @@ def main():
     wall = time.perf_counter() - t0
     print(f"\n{res.message} ({wall:.1f} s, compilation included)")
     print(f"{'field':>8} {'start':>10} {'designed':>10}")
-    for k in FREE:
+    for k in free:
         print(f"{k:>8} {res.start[k]:10.3f} {res.values[k]:10.3f}")
     t_max = res.case.t_max
     train = {"start": stats(res.metrics_start), "designed": stats(res.metrics)}
