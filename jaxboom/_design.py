@@ -303,6 +303,10 @@ def _accuracy_system(m, jac, target, min_range, min_height, penalty):
     return a, g
 
 
+# one compilation per shape and constraint setting, shared by every design call
+_accuracy_system_jit = jax.jit(_accuracy_system, static_argnums=(3, 4, 5))
+
+
 def _lm_step(system, lam):
     """The damped Gauss-Newton step delta = -(A + lam diag(A))^-1 g (Marquardt's scaling; a
     floor of 1e-9 of the largest diagonal entry for a variable that the flights do not feel),
@@ -551,10 +555,9 @@ def design(
     state = opt.init(s)
     good, lam, nu, predicted = None, _LM_DAMPING, 2.0, 0.0
 
-    @jax.jit
     def lm_system(m_arr, jac):
         # Gauss-Newton normal equations of the objective in s (see _accuracy_system)
-        return _accuracy_system(m_arr, jac, prob.target, min_r, min_height, penalty)
+        return _accuracy_system_jit(m_arr, jac, prob.target, min_r, min_height, float(penalty))
 
     need = 1.0 if n_throws == 1 else 0.95
     history, best, start = [], None, None
