@@ -339,8 +339,26 @@ def sample_inputs(spec: dict) -> dict[str, np.ndarray]:
     return cols
 
 
+@functools.lru_cache(maxsize=4)
+def _paper_rows(dtype: str) -> tuple[dict, dict, dict]:
+    """The paper's parameters, state fields and Euler angles as floats, in the dtype ``dtype``
+    (float64 or float32: the build's), computed once per process in one compiled call (as eager
+    operations, the quaternion round trip compiled each of its operations: 1.4 s measured)."""
+    import jax
+
+    from ._params import Params
+    from ._state import State
+
+    p = Params.paper()
+    s, euler = jax.jit(lambda: (State.paper(), State.paper().euler))()
+    state = {f: float(np.asarray(getattr(s, f))) for f in STATE_FIELDS if f not in ("theta", "sigma", "psi")}
+    angles = dict(zip(("theta", "sigma", "psi"), (float(v) for v in np.asarray(euler)), strict=True))
+    return {f: float(getattr(p, f)) for f in Params.fields()}, state, angles
+
+
 def _build(cols: dict, start: int, stop: int, size: int, preset: str | None = None):
     """Params and State of rows [start, stop), padded to ``size`` by repeating the last row."""
+    import jax
     import jax.numpy as jnp
 
     from ._attitude import quat_from_euler
@@ -359,31 +377,47 @@ def _build(cols: dict, start: int, stop: int, size: int, preset: str | None = No
         state = State.from_throw(radius=pr.boomerang.radius, V0=pr.speed, **tv)
         params = pr.params()
         return Params(**{f: jnp.full(size, float(getattr(params, f))) for f in Params.fields()}), state
-    base_p, base_s = Params.paper(), State.paper()
-    pv = {f: np.full(size, float(getattr(base_p, f))) for f in Params.fields()}
-    euler = dict(zip(("theta", "sigma", "psi"), np.asarray(base_s.euler), strict=True))
-    sv = {f: np.full(size, float(getattr(base_s, f))) for f in STATE_FIELDS if f not in euler}
-    sv |= {f: np.full(size, float(v)) for f, v in euler.items()}
+    base_p, base_s, euler = _paper_rows(jnp.zeros(()).dtype.name)
+    pv = {f: np.full(size, base_p[f]) for f in Params.fields()}
+    sv = {f: np.full(size, base_s[f]) for f in STATE_FIELDS if f not in euler}
+    sv |= {f: np.full(size, v) for f, v in euler.items()}
     for name, col in cols.items():
         group, field = name.split(".", 1)
         (pv if group == "params" else sv)[field] = np.asarray(col)[idx]
-    q = quat_from_euler(sv.pop("theta"), sv.pop("sigma"), sv.pop("psi"))
+    # one compiled call, not a compilation per eager operation for each new shape (1.5 s)
+    q = jax.jit(quat_from_euler)(sv.pop("theta"), sv.pop("sigma"), sv.pop("psi"))
     return Params(**pv), State(**{f: jnp.asarray(v) for f, v in sv.items()}, q=q)
 
 
-def check_samples(spec: dict, inputs: dict) -> None:
-    """Build and validate every sampled row (ValueError naming the field and the first bad row)."""
+def check_samples(spec: dict, inputs: dict, block: int | None = None) -> None:
+    """Build and validate every sampled row (ValueError naming the field and the first bad row).
+
+    ``block``: build the rows in blocks of this many (the last one padded), as the chunks are
+    flown; :func:`sweep` passes the chunks' padded size, so that the eager array operations of
+    the build are compiled once for both (building all 100,000 rows of a sweep at once compiled
+    them for a shape of their own: 2.1 s of a 26 s run, measured). Default: all rows at once.
+    """
+    from ._compat import enable_x64
+
     n = _total(spec)
     for name, col in inputs.items():
         if not np.all(np.isfinite(col)):
             raise ValueError(f"sweep: {name} has non-finite samples")
-    try:
-        _P, S = _build(inputs, 0, n, n, spec["preset"])
-        S.validate()
-    except ValueError as err:
-        raise ValueError(f"sweep: a sampled throw is out of range ({err}); narrow the distribution") from None
-    if spec["preset"] is None and np.any(np.asarray(S.X1) <= 0):
-        raise ValueError("sweep: every sampled state.X1 (launch height) must be > 0")
+    block = n if block is None else int(block)
+    with enable_x64(spec["x64"]):  # the dtype that the chunks are built in
+        for start in range(0, n, block):
+            try:
+                _P, S = _build(inputs, start, min(start + block, n), block, spec["preset"])
+                S.validate()
+            except ValueError as err:
+                raise ValueError(f"sweep: a sampled throw is out of range ({err}); narrow the distribution") from None
+            if spec["preset"] is None and np.any(np.asarray(S.X1) <= 0):
+                raise ValueError("sweep: every sampled state.X1 (launch height) must be > 0")
+
+
+def _padded_size(spec: dict, n_devices: int) -> int:
+    """Rows of every compiled chunk: the rows per chunk, padded to a multiple of the devices."""
+    return int(math.ceil(_layout(spec)[1] / n_devices) * n_devices)
 
 
 def _columns(spec: dict, tr, n: int) -> dict:
@@ -511,7 +545,7 @@ def run_chunk(spec_json: str, inputs: dict, n: int, n_devices: int = 1) -> dict:
     from ._compat import enable_x64
 
     spec = json.loads(spec_json)
-    size = int(math.ceil(_layout(spec)[1] / n_devices) * n_devices)
+    size = _padded_size(spec, n_devices)
     # float64 or not as the spec says, without touching the caller's global JAX configuration
     with enable_x64(spec["x64"]):
         P, S = _build(inputs, 0, n, size, spec["preset"])
@@ -621,7 +655,8 @@ def sweep(spec, out_dir="sweep_out", *, client=None, devices: int | None = None,
     spec_json = json.dumps(spec, sort_keys=True)
     digest = hashlib.sha256(spec_json.encode()).hexdigest()[:16]
     inputs = sample_inputs(spec)
-    check_samples(spec, inputs)  # every row, before anything is written or compiled
+    # every row, before anything is written or compiled, in the chunks' padded shape
+    check_samples(spec, inputs, block=_padded_size(spec, n_dev if client is None else 1))
     out = pathlib.Path(out_dir)
     chunks_dir = out / "chunks"
     chunks_dir.mkdir(parents=True, exist_ok=True)
