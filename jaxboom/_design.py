@@ -322,16 +322,21 @@ def _lm_step(system, lam):
 
 
 def _check_cloud(who: str, cloud) -> Throw:
-    """A batched :class:`Throw` of release offsets, one row per throw of the cloud."""
-    if not isinstance(cloud, Throw):
-        raise TypeError(f"{who}: cloud must be a jaxboom.Throw of release offsets, got {type(cloud).__name__}")
-    cols = [np.asarray(v, float) for v in cloud]
-    n = max((c.size for c in cols if c.ndim), default=0)
-    if n == 0 or any(c.ndim > 1 or (c.ndim == 1 and c.size != n) for c in cols):
-        raise ValueError(f"{who}: cloud's fields must be 1-d arrays of one length (or scalars), one entry per throw")
-    if not all(np.all(np.isfinite(c)) for c in cols):
+    """{release variable: (n,) offsets} as a batched :class:`Throw` of offsets (the fields not
+    named are zero: a Throw's own defaults, 25 m/s and so on, would be offsets too)."""
+    if not isinstance(cloud, dict):
+        raise TypeError(f"{who}: cloud must be a dict {{release variable: offsets}}, got {type(cloud).__name__}")
+    unknown = sorted(set(cloud) - set(Throw._fields))
+    if unknown:
+        raise ValueError(f"{who}: cloud names {unknown}; choose from {list(Throw._fields)}")
+    cols = {k: np.asarray(v, float) for k, v in cloud.items()}
+    sizes = {c.shape for c in cols.values()}
+    if len(sizes) != 1 or len(next(iter(sizes))) != 1 or next(iter(sizes))[0] < 1:
+        raise ValueError(f"{who}: cloud's offsets must be 1-d arrays of one length, one entry per throw")
+    if not all(np.all(np.isfinite(c)) for c in cols.values()):
         raise ValueError(f"{who}: cloud has non-finite offsets")
-    return Throw(*(jnp.asarray(np.broadcast_to(c, (n,))) for c in cols))
+    n = next(iter(sizes))[0]
+    return Throw(**{k: jnp.asarray(cols.get(k, np.zeros(n))) for k in Throw._fields})
 
 
 def _resolve_case(who: str, case) -> Case:
@@ -375,7 +380,7 @@ def design(
     steps: int = 30,
     learning_rate: float = 0.02,
     method: str = "adam",
-    cloud: Throw | None = None,
+    cloud: dict | None = None,
     penalty: float = 100.0,
     t_max: float | None = None,
     save_dt: float = 0.01,
@@ -425,9 +430,10 @@ def design(
             (``"accuracy"`` only: Levenberg-Marquardt on the cloud's catch points, with the
             saturating loss as iteratively reweighted least squares; a trial that does not lower
             the objective, or that loses returns, is rejected and the damping raised).
-        cloud: explicit release offsets (a batched :class:`Throw` of differences from ``throw``,
-            one entry per throw; ``height`` and ``blade_angle`` too) in place of the random cloud
-            of ``n_throws``, ``throw_errors`` and ``seed``: e.g. a grid of throw errors.
+        cloud: explicit release offsets, ``{release variable: (n,) offsets}`` (m/s, rev/s,
+            degrees, m: the fields of :class:`Throw`; those not named are zero), in place of the
+            random cloud of ``n_throws``, ``throw_errors`` and ``seed``: e.g. a grid of throw
+            errors.
         penalty: weight of the squared constraint violations, objective units per m^2.
         t_max: s, the longest flight (default the case's ``t_max`` + 4 s).
         save_dt: s between the dense saves that the catch is interpolated from.

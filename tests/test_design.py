@@ -206,14 +206,26 @@ def test_design_rejects_a_bad_method_and_cloud(case):
         jb.design(case, objective="accuracy", method="newton")
     with pytest.raises(ValueError, match='needs objective="accuracy"'):
         jb.design(case, objective="fast_catch", method="gauss-newton")
-    with pytest.raises(TypeError, match="cloud must be a jaxboom.Throw"):
-        jb.design(case, objective="accuracy", cloud={"speed": [1.0]})
+    with pytest.raises(TypeError, match="cloud must be a dict"):
+        jb.design(case, objective="accuracy", cloud=jb.Throw(speed=np.zeros(2)))
+    with pytest.raises(ValueError, match="cloud names \\['speeed'\\]"):
+        jb.design(case, objective="accuracy", cloud={"speeed": np.zeros(2)})
     with pytest.raises(ValueError, match="1-d arrays of one length"):
-        jb.design(case, objective="accuracy", cloud=jb.Throw(speed=np.zeros(3), spin=np.zeros(2)))
+        jb.design(case, objective="accuracy", cloud={"speed": np.zeros(3), "spin": np.zeros(2)})
     with pytest.raises(ValueError, match="non-finite"):
-        jb.design(case, objective="accuracy", cloud=jb.Throw(speed=np.array([0.0, np.nan]), spin=0.0))
+        jb.design(case, objective="accuracy", cloud={"speed": np.array([0.0, np.nan])})
     with pytest.raises(ValueError, match="n_throws=5 but the cloud has 2"):
-        jb.design(case, objective="accuracy", n_throws=5, cloud=jb.Throw(speed=np.zeros(2), spin=0.0))
+        jb.design(case, objective="accuracy", n_throws=5, cloud={"speed": np.zeros(2)})
+
+
+def test_a_cloud_of_named_offsets_is_zero_elsewhere():
+    """A cloud names some release variables; the others are offset by nothing (not by a
+    Throw's defaults, 25 m/s of speed and so on)."""
+    c = jb._design._check_cloud("design", {"spin": [0.5, -0.5, 0.0]})
+    assert np.asarray(c.spin).tolist() == [0.5, -0.5, 0.0]
+    for k in jb.Throw._fields:
+        if k != "spin":
+            assert np.asarray(getattr(c, k)).tolist() == [0.0, 0.0, 0.0], k
 
 
 @pytest.mark.slow
@@ -233,8 +245,7 @@ def test_accuracy_on_a_cloud_matches_catch_cloud(case):
     # the same offsets as an explicit cloud, with Levenberg-Marquardt steps (same compilation):
     # the same start, and the result never worse than it (a trial that does not lower it is rejected)
     offsets = jb._design._perturbations(4, jb.THROW_ERRORS, 3)
-    zero = np.zeros(4)
-    cloud = jb.Throw(*(np.asarray(v) for v in offsets[:6]), height=zero, blade_angle=zero)
+    cloud = {k: np.asarray(getattr(offsets, k)) for k in jb.THROW_ERRORS}
     gn = jb.design(
         case, objective="accuracy", free=("pitch", "layover"), cloud=cloud, steps=3, t_max=12.0, method="gauss-newton"
     )
