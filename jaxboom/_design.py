@@ -601,7 +601,7 @@ def design(
             if good is None or (ok and tot < good[0]):  # kept: trust the model as far as it held
                 if good is not None:
                     gain = (good[0] - tot) / max(predicted, 1e-300)
-                    lam, nu = lam * max(1.0 / 3.0, 1.0 - (2.0 * min(gain, 1.0) - 1.0) ** 3), 2.0
+                    lam, nu = lam * max(1.0 / 3.0, 1.0 - (2.0 * gain - 1.0) ** 3), 2.0
                 good = (tot, s, m, found, jac)
             else:  # rejected (higher, non-finite or losing returns): a shorter, steeper step
                 lam, nu = lam * nu, nu * 2.0
