@@ -1,17 +1,19 @@
-"""Profile of one fused KenCarp4 step: forward, JVP and VJP (not a test).
+"""Profile of one fused step: forward, JVP and VJP, and the right-hand side alone (not a test).
 
-Why the gradient target of the throughput issue is missed: the cost of one step of
-``simulate_fast``'s loop body, on 512 lanes, repeated 50 times inside a ``fori_loop`` so that
-dispatch does not count:
+The cost of one step of ``simulate_fast``'s loop body (:func:`jaxboom._engine._loop._stepper`,
+the same function the loop calls) on ``--lanes`` lanes of the paper's flight with 5% perturbed
+parameters, repeated ``--reps`` times inside a ``fori_loop`` so that dispatch does not count:
 
-- forward: the step;
+- rhs: one evaluation of the averaged model's derivative on the rows (loads + rigid body);
+- forward: one step of ``--method``;
 - jvp: the step and one tangent (what each column of a forward-mode Jacobian pays);
 - vjp: the step's pullback (what a discrete adjoint would pay per step).
 
-    python -m benchmarks.profile_step [--lanes 512] [--h 3.0]
+    python -m benchmarks.profile_step [--lanes 384] [--h 2.0] [--method kencarp4] [--json PATH]
 """
 
 import argparse
+import json
 import time
 
 import jax
@@ -21,25 +23,32 @@ import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
 
 import jaxboom as jb  # noqa: E402
-from jaxboom import _fused as F  # noqa: E402
+from jaxboom._engine import _layout as layout  # noqa: E402
+from jaxboom._engine import _loop as loop  # noqa: E402
 
 
 def main():
     ap = argparse.ArgumentParser()
-    ap.add_argument("--lanes", type=int, default=512)
-    ap.add_argument("--h", type=float, default=3.0, help="step size (tau); kencarp4 takes ~2-5 here")
-    ap.add_argument("--reps", type=int, default=50)
+    ap.add_argument("--lanes", type=int, default=384)
+    ap.add_argument("--h", type=float, default=2.0, help="step size (tau); kencarp4 at 3e-5 takes ~1.7 on average")
+    ap.add_argument("--reps", type=int, default=200)
+    ap.add_argument("--method", default="kencarp4", choices=sorted(loop.TABLEAUS))
+    ap.add_argument("--json", default=None, help="also write the rows here")
     args = ap.parse_args()
     L = args.lanes
     base = jb.Params.paper()
     rng = np.random.default_rng(0)
     P = jb.Params(**{f: float(getattr(base, f)) * (1 + 0.05 * rng.standard_normal(L)) for f in jb.Params.fields()})
-    Pr = F._params_rows(P)
-    Y = F._state_rows(jb.State.paper())[:, None] * jnp.ones((1, L))
+    Pr = layout.param_rows(P, (0.0, 0.0, 0.0), jnp.float64)
+    Y = layout.state_rows(jb.State.paper(), False, jnp.float64)[:, None] * jnp.ones((1, L))
     h = jnp.full(L, args.h)
+    t = jnp.zeros(L)
+    f = layout.derivative(jb.models.Averaged(), False)
+    J = Pr[layout.PARAM_FIELDS.index("J")]
+    stepper, _ = loop._stepper(args.method)
 
     def step(Y, Pr):
-        return F._step_kencarp4(Y, F._params_of(Pr), h, 1.0)[0]
+        return stepper(lambda Yx, tx: f(Pr, Yx, tx), Y, t, h, J, None, None)[0]
 
     def repeat(fn):
         return jax.jit(lambda Y: jax.lax.fori_loop(0, args.reps, lambda i, c: fn(c), Y))
@@ -50,21 +59,27 @@ def main():
         return 0.5 * dY + 1e-3 * dP.sum()
 
     cases = {
-        "forward": repeat(lambda Y: 0.999 * step(Y, Pr) + 0.001 * Y),
+        "rhs (loads + rigid body)": repeat(lambda Y: Y + 1e-9 * f(Pr, Y, t)),
+        "forward step": repeat(lambda Y: 0.999 * step(Y, Pr) + 0.001 * Y),
         "jvp (step + 1 tangent)": repeat(lambda T: 0.5 * jax.jvp(lambda y: step(y, Pr), (Y + 1e-9 * T,), (T,))[1]),
         "vjp (pullback)": repeat(pullback),
     }
     rows = []
     for name, fn in cases.items():
         jax.block_until_ready(fn(Y))
-        t = time.perf_counter()
+        best = np.inf
         for _ in range(5):
-            out = fn(Y)
-        jax.block_until_ready(out)
-        rows.append((name, (time.perf_counter() - t) / 5 / args.reps * 1e6))
-    print(f"| one KenCarp4 step, {L} lanes | us | / forward |\n|---|---:|---:|")
-    for name, us in rows:
-        print(f"| {name} | {us:.0f} | {us / rows[0][1]:.1f}x |")
+            t0 = time.perf_counter()
+            jax.block_until_ready(fn(Y))
+            best = min(best, time.perf_counter() - t0)
+        rows.append({"case": name, "us": best / args.reps * 1e6})
+    fwd = rows[1]["us"]
+    print(f"| {args.method}, {L} lanes | us | ns / lane | / forward step |\n|---|---:|---:|---:|")
+    for r in rows:
+        print(f"| {r['case']} | {r['us']:.1f} | {r['us'] * 1e3 / L:.0f} | {r['us'] / fwd:.2f}x |")
+    if args.json:
+        with open(args.json, "w") as fh:
+            json.dump({"lanes": L, "method": args.method, "h": args.h, "rows": rows}, fh, indent=1)
 
 
 if __name__ == "__main__":

@@ -142,32 +142,30 @@ def _rotate_solve(Ya, a):
     return Ya.at[W1].set((w1 - a * w2) * d).at[W2].set((a * w1 + w2) * d)
 
 
-def _gyro(Ya, Om):
-    """f_I: (domega1, domega2) = (-Om omega2, Om omega1), other rows 0."""
-    z = jnp.zeros_like(Ya)
-    return z.at[W1].set(-Om * Ya[W2]).at[W2].set(Om * Ya[W1])
-
-
 def _step_additive(tab: Additive, f, Ya, t, h, J):
     """IMEX step: the gyroscopic part of (omega1, omega2), frozen at the step start, is implicit.
 
     f = f_E + f_I with f_I = (-Om omega2, Om omega1), Om = J Omega3(t_n): each implicit stage
     is a closed-form 2x2 solve (a rotation-scaling). The split is exact for any frozen Om, so
     the method keeps its order; the omega error is Shampine-filtered through (I - h gamma A)^-1.
+
+    f_I is zero outside the rows (omega1, omega2), so a stage is combined as
+    Ya + h sum_j ae_ij f_j + h sum_j (ai_ij - ae_ij) f_I,j, the second sum on those two rows
+    only (f_E,j = f_j - f_I,j never formed): the same stage values, a third fewer operations.
     """
     Om = J * Ya[W3]
     a = h * tab.gamma * Om
     f0 = f(Ya, t)
-    fi = [_gyro(Ya, Om)]
-    fe = [f0 - fi[0]]
     fs = [f0]
+    gyro = [(-Om * Ya[W2], Om * Ya[W1])]  # f_I on rows (W1, W2)
     for ae, ai, c in zip(tab.ae, tab.ai, tab.c, strict=True):
-        z = _rotate_solve(_combine(_combine(Ya, h, ae, fe), h, ai, fi), a)
-        fz = f(z, t + c * h)
-        g = _gyro(z, Om)
-        fs.append(fz)
-        fi.append(g)
-        fe.append(fz - g)
+        z = _combine(Ya, h, ae, fs)
+        d = [x - y for x, y in zip(ai, ae, strict=False)]
+        w1 = _combine(z[W1], h, d, [g[0] for g in gyro])
+        w2 = _combine(z[W2], h, d, [g[1] for g in gyro])
+        z = _rotate_solve(z.at[W1].set(w1).at[W2].set(w2), a)
+        fs.append(f(z, t + c * h))
+        gyro.append((-Om * z[W2], Om * z[W1]))
     y1 = _combine(Ya, h, tab.b, fs)
     err = _rotate_solve(_combine(jnp.zeros_like(Ya), h, tab.e, fs), a)
     return y1, err, f0, None
@@ -460,41 +458,59 @@ def solve_block(f, J_of, Pall, Y0all, settings, ts_all, t0, t1, cfg: Config):
         status = jnp.where(maxed & ~(done | landed | stalled), MAX_STEPS, status)
         status = jnp.where(failed, FAILED, status)
         finished = active & (done | landed | stalled | failed | maxed)
-        slot = jnp.where(finished, c["idx"], n)
-        o["Y"] = o["Y"].at[:, slot].set(Ya)
-        o["t"] = o["t"].at[slot].set(t)
-        o["status"] = o["status"].at[slot].set(status)
-        o["steps"] = o["steps"].at[slot].set(n_acc)
-        if cfg.metrics:
-            fin = _metrics_finish(new["m"], c["launch"], Ya, t, pos)
-            o["metrics"] = _Metrics(*(buf.at[slot].set(v) for buf, v in zip(o["metrics"], fin, strict=True)))
-        # refill the finished lanes with the next pending flights
-        new_idx = c["next"] + jnp.cumsum(finished.astype(jnp.int32)) - 1
-        take = finished & (new_idx < n)
-        g = jnp.clip(new_idx, 0, n - 1)
-        Y0g = Y0all[:, g]
-        new.update(
-            t=jnp.where(take, t0, t),
-            h=jnp.where(take, settings[0, g], h_new),
-            k=jnp.where(take, settings[1, g], c["k"]),
-            Y=jnp.where(take, Y0g, Ya),
-            P=jnp.where(take, Pall[:, g], P),
-            idx=jnp.where(finished, jnp.where(take, new_idx, n), c["idx"]),
-            n_try=jnp.where(take, 0, n_try),
-            n_acc=jnp.where(take, 0, n_acc),
-            n_bad=jnp.where(take, 0, n_bad),
-            next=c["next"] + jnp.sum(finished, dtype=jnp.int32),
-            out=o,
-        )
+        # the lanes fly on; the finished ones are written out and refilled one by one below
+        new.update(t=t, h=h_new, Y=Ya, n_try=n_try, n_acc=n_acc, n_bad=n_bad)
         if n_save:
-            new["j"] = jnp.where(take, 0, j)
-        if fsal:  # f(y1) of an accepted step is f at the new point; a refilled lane has none yet
+            new["j"] = j
+        if fsal:  # f(y1) of an accepted step is f at the new point
             new["F"] = jnp.where(accept, f_ends[1], f_ends[0])
-            new["fresh"] = ~take
-        if cfg.metrics:
-            fresh = _metrics_init(Y0g, t0 + zf, pos)
-            new["m"] = _Metrics(*(jnp.where(take, a, b) for a, b in zip(fresh, new["m"], strict=True)))
-            new["launch"] = jnp.where(take, Y0g[np.asarray(pos)], c["launch"])
+            new["fresh"] = jnp.ones(lanes, bool)
+
+        def retire(s):
+            """Write the first finished lane's flight out and give the lane the next pending one
+            (or leave it idle). A few lanes finish per iteration (about lanes / steps per
+            flight), so this per-lane loop of in-place column writes costs far less than
+            scattering and gathering every lane's columns on every iteration."""
+            todo, nl, o = s
+            i = jnp.argmax(todo)
+            col = c["idx"][i]
+            o = dict(o)
+            o["Y"] = o["Y"].at[:, col].set(Ya[:, i])
+            o["t"] = o["t"].at[col].set(t[i])
+            o["status"] = o["status"].at[col].set(status[i])
+            o["steps"] = o["steps"].at[col].set(n_acc[i])
+            if cfg.metrics:
+                mi = _Metrics(*(a[i] for a in new["m"]))
+                fin = _metrics_finish(mi, c["launch"][:, i], Ya[:, i], t[i], pos)
+                o["metrics"] = _Metrics(*(buf.at[col].set(v) for buf, v in zip(o["metrics"], fin, strict=True)))
+            # refill: lanes in lane order take the pending flights in order (a group's lanes
+            # finish together and take consecutive flights)
+            g = jnp.minimum(nl["next"], n - 1)
+            take = nl["next"] < n
+            y0 = Y0all[:, g]
+            nl = dict(nl)
+            nl["idx"] = nl["idx"].at[i].set(jnp.where(take, nl["next"], n))
+            nl["next"] = nl["next"] + 1
+            # an idle lane (no flight left) gets the last flight's start too: finite, never written
+            nl["t"] = nl["t"].at[i].set(t0)
+            nl["h"] = nl["h"].at[i].set(settings[0, g])
+            nl["k"] = nl["k"].at[i].set(settings[1, g])
+            nl["Y"] = nl["Y"].at[:, i].set(y0)
+            nl["P"] = nl["P"].at[:, i].set(Pall[:, g])
+            for key in ("n_try", "n_acc", "n_bad") + (("j",) if n_save else ()):
+                nl[key] = nl[key].at[i].set(0)
+            if fsal:  # a refilled lane has no f at its point yet
+                nl["fresh"] = nl["fresh"].at[i].set(False)
+            if cfg.metrics:
+                m0 = _metrics_init(y0[:, None], jnp.full((1,), t0, dtype), pos)
+                nl["m"] = _Metrics(*(a.at[i].set(b[0]) for a, b in zip(nl["m"], m0, strict=True)))
+                nl["launch"] = nl["launch"].at[:, i].set(y0[np.asarray(pos)])
+            return todo.at[i].set(False), nl, o
+
+        keys = ["idx", "next", "t", "h", "k", "Y", "P", "n_try", "n_acc", "n_bad"]
+        keys += (["j"] if n_save else []) + (["fresh"] if fsal else []) + (["m", "launch"] if cfg.metrics else [])
+        _, lane, o = jax.lax.while_loop(lambda s: jnp.any(s[0]), retire, (finished, {k: new[k] for k in keys}, o))
+        new.update(lane, out=o)
         return new
 
     c = jax.lax.while_loop(cond, body, carry)
