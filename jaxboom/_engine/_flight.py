@@ -241,7 +241,7 @@ def _group(static, cfg: Config, arrs, P, Y0, settings, tsa, t0, t1, dPk, dY0k):
     Pg, Y0g = xg[:npr], xg[npr:]
     settings_g = jnp.repeat(settings, g, axis=1)
     tsg = jnp.repeat(tsa, g, axis=0)
-    cfg_g = cfg._replace(group=g, lanes=cfg.lanes * g)  # fly_rows is always called with group 1
+    cfg_g = cfg._replace(group=g)  # fly_rows is always called with group 1
     res_g = _plain(static, cfg_g, arrs, Pg, Y0g, settings_g, tsg, t0, t1)
 
     def split(a, axis):
