@@ -100,6 +100,44 @@ def test_lane_refill_is_exact():
         np.testing.assert_array_equal(np.asarray(o.n_steps), np.asarray(outs[0].n_steps))
 
 
+def test_grouped_lanes_refill_like_one_wide_block():
+    """Regression (2026-12-20): the refill writes finished lanes one by one, and a group of
+    internally differentiated lanes (the flight and its 3 perturbed copies) keeps the engine's
+    lanes. With 2 groups in 8 lanes the 6 flights' groups refill 4 times; the Jacobian of the
+    final positions and the metrics must be those of one block wide enough for all (24 lanes),
+    and the Jacobian that of jax.jvp through the loop (``derivatives="ad"``)."""
+    c0 = jnp.stack([PB.cx0, PB.cx1, PB.cy1])  # (3, N)
+
+    def run(c, lanes, derivatives="ind"):
+        tr = simulate_fast(
+            PB.replace(cx0=c[0], cx1=c[1], cy1=c[2]),
+            S,
+            200.0,
+            rtol=1e-7,
+            atol=1e-10,
+            lanes=lanes,
+            metrics=True,
+            derivatives=derivatives,
+            devices=1,
+        )
+        return tr.final.position, jnp.stack([tr.metrics.max_height, tr.metrics.max_range, tr.metrics.closest_distance])
+
+    def jac(lanes, derivatives="ind"):
+        basis = jnp.broadcast_to(jnp.eye(3)[:, :, None], (3, 3, N))
+        return jax.vmap(lambda v: jax.jvp(lambda c: run(c, lanes, derivatives), (c0,), (v,)), out_axes=(None, 0))(basis)
+
+    (pos8, top8), (dpos8, dtop8) = jac(8)
+    (pos24, top24), (dpos24, dtop24) = jac(24)
+    np.testing.assert_allclose(np.asarray(pos8), np.asarray(pos24), rtol=1e-13)
+    np.testing.assert_allclose(np.asarray(top8), np.asarray(top24), rtol=1e-13)
+    # difference quotients: lane-width rounding (1e-16) over a 1e-7 perturbation
+    np.testing.assert_allclose(np.asarray(dpos8), np.asarray(dpos24), rtol=1e-7, atol=1e-7 * np.abs(dpos24).max())
+    (_, _), (dpos_ad, _) = jac(8, "ad")
+    scale = np.abs(np.asarray(dpos_ad)).max()
+    assert np.abs(np.asarray(dpos8) - np.asarray(dpos_ad)).max() < 1e-4 * scale
+    assert np.all(np.isfinite(np.asarray(dtop8)))
+
+
 def test_unbatched_call_and_broadcasting():
     one = simulate_fast(P, S, 100.0, method="dopri5", stop_at_ground=False)
     assert np.shape(one.final.u) == () and np.shape(one.final.q) == (4,) and np.shape(one.ts) == (1,)
