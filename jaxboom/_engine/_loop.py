@@ -151,7 +151,8 @@ def _step_additive(tab: Additive, f, Ya, t, h, J):
 
     f_I is zero outside the rows (omega1, omega2), so a stage is combined as
     Ya + h sum_j ae_ij f_j + h sum_j (ai_ij - ae_ij) f_I,j, the second sum on those two rows
-    only (f_E,j = f_j - f_I,j never formed): the same stage values, a third fewer operations.
+    only (f_E,j = f_j - f_I,j is never formed on all rows): the same stage values to rounding
+    (final positions of the paper's flight move by 3e-12), fewer operations per stage.
     """
     Om = J * Ya[W3]
     a = h * tab.gamma * Om
