@@ -136,6 +136,7 @@ def test_grouped_lanes_refill_like_one_wide_block():
     scale = np.abs(np.asarray(dpos_ad)).max()
     assert np.abs(np.asarray(dpos8) - np.asarray(dpos_ad)).max() < 1e-4 * scale
     assert np.all(np.isfinite(np.asarray(dtop8)))
+    np.testing.assert_allclose(np.asarray(dtop8), np.asarray(dtop24), rtol=1e-7, atol=1e-7 * np.abs(dtop24).max())
 
 
 def test_unbatched_call_and_broadcasting():
