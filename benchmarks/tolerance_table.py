@@ -1,15 +1,16 @@
 """Issue 13's tolerance-table target: aim's Jacobian against central finite differences.
 
-    python -m benchmarks.tolerance_table [--configs linear:1e-6:1e-10 smooth:1e-6:1e-10 ...]
-                                         [--out benchmarks/results/tolerance_table.json]
+    python -m benchmarks.tolerance_table [--configs linear:1e-6:1e-8 smooth:1e-6:1e-8 ...]
+                                         [--fd-rtol 1e-11] [--out benchmarks/results/tolerance_table.json]
 
 ``jaxboom.aim`` brings the ``quad`` preset (coarse quadrature: 4 Gauss points per blade, the
 default 5 inflow iterations) back from a guess 3% fast, with speed, spin and layover free. A
 config ``INTERP:RTOL:TABLE_RTOL`` sets the polar's interpolation (``linear`` or ``smooth``), the
 solve's flight tolerance (``atol`` = ``rtol``) and ``aim``'s ``table_rtol`` (``none``: the
-solve's Jacobian). At the aimed throw, each column of the tolerance table (metres of
-catch-point movement per m/s, rev/s, degree) is compared with central differences of
-independent flights at the table's tolerance, at two steps h and h/2; their spread says how
+solve's Jacobian; a number: the table's own flight, its tangents in the error norm). At the
+aimed throw, each column of the tolerance table (metres of catch-point movement per m/s,
+rev/s, degree) is compared with central differences of independent flights at ``--fd-rtol``
+(default 1e-11; the table's own tolerance where that is tighter), at two steps h and h/2; their spread says how
 well the difference quotient itself is determined. Reported: the largest difference over the
 table's entries relative to its column's length (``rel_col``) and relative to each entry
 (``rel_entry``), and each entry against the Richardson extrapolation (4 D(h/2) - D(h)) / 3 of
@@ -36,7 +37,7 @@ from jaxboom._aim import catch_point  # noqa: E402
 STEPS = {"speed": 0.05, "spin": 0.05, "layover": 0.1}  # m/s, rev/s, degrees
 
 
-def measure(interp: str, rtol: float, table_rtol, free=("speed", "spin", "layover")) -> dict:
+def measure(interp: str, rtol: float, table_rtol, fd_rtol: float = 1e-11, free=("speed", "spin", "layover")) -> dict:
     case = jb.load_case("quad", n_elements=4, interpolation=interp)
     guess = case.throw.replace(speed=float(case.throw.speed) * 1.03)
     t0 = time.perf_counter()
@@ -45,7 +46,7 @@ def measure(interp: str, rtol: float, table_rtol, free=("speed", "spin", "layove
     )
     wall = time.perf_counter() - t0
     ts = np.linspace(0, case.t_max, int(round(case.t_max / 0.01)) + 1)
-    fd_rtol = rtol if table_rtol is None else table_rtol
+    fd_rtol = min(fd_rtol, rtol if table_rtol is None else table_rtol)
 
     def catch(**ch):
         f = jb.fly(case.model, res.throw.replace(**ch), case.t_max, ts=ts, rtol=fd_rtol, atol=fd_rtol)
@@ -75,6 +76,7 @@ def measure(interp: str, rtol: float, table_rtol, free=("speed", "spin", "layove
         interpolation=interp,
         rtol=rtol,
         table_rtol=table_rtol,
+        fd_rtol=fd_rtol,
         error_m=res.error_m,
         converged=res.converged,
         aim_s=wall,
@@ -87,14 +89,15 @@ def main():
     ap.add_argument(
         "--configs",
         nargs="+",
-        default=["linear:1e-6:1e-11", "linear:1e-6:1e-10", "smooth:1e-6:1e-10", "smooth:1e-6:1e-8"],
+        default=["linear:1e-6:1e-8", "smooth:1e-6:1e-8"],
     )
+    ap.add_argument("--fd-rtol", type=float, default=1e-11, help="the difference quotients' flights (default 1e-11)")
     ap.add_argument("--out", default="benchmarks/results/tolerance_table.json")
     a = ap.parse_args()
     rows = []
     for c in a.configs:
         interp, rtol, trt = c.split(":")
-        rows.append(measure(interp, float(rtol), None if trt == "none" else float(trt)))
+        rows.append(measure(interp, float(rtol), None if trt == "none" else float(trt), a.fd_rtol))
     head = ("polar", "rtol", "table", "aim s", "variable", "table (m per unit)", "central diff", "rel_col")
     head += ("rel_entry", "fd spread", "rel_entry (Richardson)")
     widths = (6, 7, 7, 6, 9, 22, 22, 8, 9, 9, 22)

@@ -268,11 +268,14 @@ def aim(
             with the solve) or ``"all"`` (every variable of :data:`AIM_VARIABLES`, free ones
             first: one more flight with six tangents at the solution, compiled once per shape).
         table_rtol: ``None`` (default): the table is the solve's last Jacobian, at the flights'
-            tolerance. A number: one more flight at the aimed throw with ``rtol = atol =
-            table_rtol`` gives it. The step-size controller watches the flight, not its tangents,
-            which converge more slowly: measured on the ``quad`` preset, the table is within 1-5%
-            of central differences at rtol 1e-6, and within 1e-3 (relative to its column) at
-            ``table_rtol=1e-11`` (``docs/aim_and_design.md``).
+            tolerance, whose step-size controller watches the flight, not its tangents
+            (measured on the ``quad`` preset: within 1-5% of central differences). A number
+            (1e-8 suggested): one more flight at the aimed throw with ``rtol = atol =
+            table_rtol`` gives it, its tangents by central differences on the flight's steps
+            and in the controller's error norm (``control_tangents``, :func:`jaxboom.fly`), with
+            10 times the step limit: measured on the ``quad`` at 1e-8, every column within
+            5.2e-4 of its length of central differences of independent flights at 1e-11, and
+            every entry within 1.4e-3 of itself (``docs/aim_and_design.md``).
 
     The catch point is where the flight comes down through ``catch_height`` after its farthest
     point (:func:`catch_point`). The solve works on the flight's nearest approach to the catch
@@ -376,9 +379,11 @@ def aim(
     X = _scan_points(free, np.asarray(coarse.to_x(s0)), box, int(scan)) if scan else None
     cols = free + (tuple(k for k in AIM_VARIABLES if k not in free) if table == "all" else ())
     tabled = None  # the table's own flight, when it is not the solve's (more tangents, or its rtol)
-    if cols != free or table_rtol is not None:
-        tight = opts if table_rtol is None else opts._replace(rtol=float(table_rtol), atol=float(table_rtol))
-        tabled = dataclasses.replace(prob, integrator=tight)
+    if table_rtol is not None:  # its own flight: tight, the tangents controlled (docstring)
+        tight = opts._replace(rtol=float(table_rtol), atol=float(table_rtol), max_steps=10 * int(opts.max_steps))
+        tabled = dataclasses.replace(prob, integrator=tight, derivatives="ind-central", control_tangents=True)
+    elif cols != free:
+        tabled = prob
     # the solve's flight (with tangents), the scan and the table's flight are distinct
     # programs: compile them side by side before the first is flown (cache hits when warm),
     # so that a first call waits for the slowest one, not for their sum
@@ -636,6 +641,8 @@ class _Problem(eqx.Module):
     t_max: float = eqx.field(static=True)
     integrator: Integrator = eqx.field(static=True)
     catch_height: float = eqx.field(static=True)
+    derivatives: str = eqx.field(static=True, default="ind")  # as in jaxboom.fly
+    control_tangents: bool = eqx.field(static=True, default=False)
 
     def to_x(self, s):
         return box_x(self.lo, self.hi, s)
@@ -653,6 +660,8 @@ class _Problem(eqx.Module):
             integrator=self.integrator,
             devices=1,
             tol_factor=self.tol_factor,
+            derivatives=self.derivatives,
+            control_tangents=self.control_tangents,
         )
 
     def loosened(self, rtol: float) -> _Problem:

@@ -144,6 +144,7 @@ def fly(
     integrator: Integrator | None = None,
     derivatives: str = "ind",
     tol_factor=None,
+    control_tangents: bool = False,
 ) -> Flight:
     """Fly a body model (:class:`jaxboom.models.BladeElement`) from a release, to ``t_max`` seconds.
 
@@ -181,6 +182,12 @@ def fly(
         tol_factor: multiplies ``rtol`` and ``atol``: a positive scalar or (B,) per flight
             (default 1). An array, so calls that differ only in it share one compilation (as in
             :func:`jaxboom.simulate_fast`).
+        control_tangents: ``True``: the step-size controller also watches the tangents of
+            ``"ind"``/``"ind-central"`` (each perturbed lane's difference from the flight,
+            divided by its perturbation, in the same error norm: as if the variational
+            equations were flown with the flight), so that the derivatives' error follows the
+            tolerance too. More steps where the tangents vary fastest; no effect on a flight
+            flown without ``jax.jvp``/``jax.jacfwd``, or with ``"ad"`` (as in :func:`jaxboom.simulate_fast`).
 
     Returns:
         A :class:`Flight`. Pure JAX: forward-mode derivatives (``jax.jvp``/``jax.jacfwd``)
@@ -202,7 +209,7 @@ def fly(
         >>> round(float(flight.final.spin), 2)   # rev/s
         11.1
     """
-    from ._fused import SAVE_MODES, check_derivatives, check_ts, check_wind, tol_factor_array
+    from ._fused import SAVE_MODES, check_derivatives, check_flag, check_ts, check_wind, tol_factor_array
 
     if not hasattr(model, "rates"):
         raise TypeError(f"fly: model must be a body model (e.g. models.BladeElement), got {type(model).__name__}")
@@ -223,6 +230,7 @@ def fly(
         raise ValueError(f"fly: lanes must be a positive integer, got {lanes!r}")
     devices = check_devices("fly", devices)
     check_derivatives("fly", derivatives)
+    check_flag("fly", "control_tangents", control_tangents)
     if isinstance(throw, Throw):
         throw.validate()
         n, batched = _batch_n(throw, wind)  # before the geometry check broadcasts the fields
@@ -258,6 +266,7 @@ def fly(
         devices=int(devices),
         derivatives=derivatives,
         layout="body",
+        control_tangents=bool(control_tangents),
     )
     wind_a = jnp.zeros(3) if wind is None else jnp.asarray(wind, jnp.result_type(float))
     # times and the first step as arrays, not Python floats: a new t_max reuses the compilation

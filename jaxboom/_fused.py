@@ -102,6 +102,12 @@ def check_wind(who: str, wind, n: int):
         raise ValueError(f"{who}: wind must be finite, got {wind!r}")
 
 
+def check_flag(where: str, name: str, value) -> None:
+    """A switch must be a bool (numpy's included): a string or a number is a mistake, not a choice."""
+    if not isinstance(value, (bool, np.bool_)):
+        raise TypeError(f"{where}: {name} must be True or False, got {value!r}")
+
+
 def check_derivatives(where: str, derivatives) -> None:
     if not (isinstance(derivatives, str) and derivatives in DERIVATIVES):
         raise ValueError(f"{where}: derivatives must be one of {DERIVATIVES}, got {derivatives!r}")
@@ -164,6 +170,7 @@ def simulate_fast(
     integrator: Integrator | None = None,
     derivatives: str = "ind",
     tol_factor=None,
+    control_tangents: bool = False,
 ) -> Trajectory:
     """Fly one boomerang or a batch with the fused engine (see :mod:`jaxboom._engine`).
 
@@ -234,6 +241,12 @@ def simulate_fast(
             (default ``None``: 1). Unlike ``rtol``, an array and not a compilation setting:
             calls that differ only in it reuse one compilation, and it may be a traced value
             (``jb.fit`` runs its first iterations at 30 times its tolerances this way).
+        control_tangents: ``True``: the step-size controller also watches the tangents of
+            ``"ind"``/``"ind-central"`` (each perturbed lane's difference from the flight,
+            divided by its perturbation, in the same error norm: as if the variational
+            equations were flown with the flight), so that the derivatives' error follows the
+            tolerance too. More steps where the tangents vary fastest; no effect on a flight
+            flown without ``jax.jvp``/``jax.jacfwd``, or with ``"ad"`` (``docs/engine.md``).
 
     Returns:
         Trajectory: JAX arrays, with the leading axis B for a batched input; ``metrics`` is
@@ -266,6 +279,7 @@ def simulate_fast(
     method, rtol, atol, dt0, max_steps = opts.method, opts.rtol, opts.atol, opts.dt0, opts.max_steps
     devices = check_devices("simulate_fast", devices)
     check_derivatives("simulate_fast", derivatives)
+    check_flag("simulate_fast", "control_tangents", control_tangents)
     resolved = _check(params, state0, t1, t0, method, rtol, atol, lanes, devices, max_steps, model, save, u_min)
     extra = {}
     if wind is not None:
@@ -296,6 +310,7 @@ def simulate_fast(
         metrics=bool(metrics),
         devices=int(devices),
         derivatives=derivatives,
+        control_tangents=bool(control_tangents),
     )
     wind_a = jnp.zeros(3) if wind is None else jnp.asarray(wind)
     # times and the first step as arrays, not Python floats: a new t1 reuses the compilation

@@ -670,7 +670,8 @@ def main(argv: list[str] | None = None) -> int:
         "--table-rtol",
         type=float,
         default=None,
-        help="fly the tolerance table's flight at this tolerance (e.g. 1e-10; default: the solve's)",
+        help="fly the tolerance table's flight at this tolerance, its tangents error-controlled"
+        " (1e-8: every column to 1e-3; 1e-9: every entry; default: the solve's Jacobian)",
     )
     a.add_argument(
         "--interpolation",

@@ -289,18 +289,18 @@ def test_multistart_moves_on_when_a_start_stalls(monkeypatch):
 
 @pytest.mark.slow
 def test_tolerance_table_at_a_tight_table_rtol_matches_central_differences():
-    """With the table's flight at rtol 1e-11 (``table_rtol``), its columns are near central
-    differences of flights at the same tolerance (relative to the column's length): the issue's
-    1e-3. The setting of ``benchmarks/tolerance_table.py`` (measured there, 2026-12-20 after the
-    inflow fix: 1.1e-4, 2.9e-4 and 8.4e-4 for speed, spin and layover; at the solve's rtol 1e-6,
-    1-5%: the step-size controller watches the flight, not its tangents). The test checks the
-    layover column, the nearest to the bound (before the inflow fix, with an unconverged inflow
-    in the hover-in, it measured 1.02e-3 and the bound was 1.5e-3); a wrong derivative misses by
-    far more (at rtol 1e-6 the same column is off by 1-5%)."""
+    """With ``table_rtol=1e-8`` the table's own flight has its tangents in the error norm
+    (central differences on the flight's steps, ``control_tangents``): its spin and layover
+    columns (the two that missed before) are within the issue's 1e-3 of central differences of
+    independent flights at rtol 1e-11, relative to the column's length. Measured
+    (``benchmarks/tolerance_table.py``, 2026-12-21): 1.3e-4, 5.2e-4 and 7.5e-5 of the speed,
+    spin and layover columns; uncontrolled at rtol 1e-11 the spin column was off by 2.1e-3, and
+    at the solve's rtol 1e-6 the columns are off by 1-5%: a wrong or uncontrolled derivative
+    misses this bound."""
     case = jb.load_case("quad", n_elements=4)
     guess = case.throw.replace(speed=float(case.throw.speed) * 1.03)
     free = ("speed", "spin", "layover")
-    res = jb.aim(case.model, guess, free=free, t_max=case.t_max, max_iter=12, table_rtol=1e-11)
+    res = jb.aim(case.model, guess, free=free, t_max=case.t_max, max_iter=12, table_rtol=1e-8)
     assert res.converged, res.message
     ts = np.linspace(0, case.t_max, int(case.t_max * 100) + 1)
 
@@ -308,7 +308,7 @@ def test_tolerance_table_at_a_tight_table_rtol_matches_central_differences():
         f = jb.fly(case.model, res.throw.replace(**ch), case.t_max, ts=ts, rtol=1e-11, atol=1e-11)
         return np.asarray(catch_point(f.t, f.position, f.reached, 1.5, f.state.velocity)[0])
 
-    for k, h in (("layover", 0.05),):
+    for k, h in (("spin", 0.025), ("layover", 0.05)):
         i = free.index(k)
         x = float(getattr(res.throw, k))
         fd = (catch(**{k: x + h}) - catch(**{k: x - h})) / (2 * h)

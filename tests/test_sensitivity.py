@@ -53,6 +53,28 @@ def test_ind_matches_the_jvp_through_the_loop(jac_ad, derivatives, tol):
     assert np.all(np.max(np.abs(jac_ad), axis=(0, 1)) > 0)  # every column is non-trivial
 
 
+def test_controlled_tangents_follow_the_tolerance(jac_ad):
+    """``control_tangents=True``: the controller watches the perturbed lanes' tangents too, so
+    at a loose rtol (1e-3) the derivative is as good as the flight's tolerance allows.
+
+    Against ``"ad"`` at rtol 1e-11 (the jvp through the loop, converged): measured, the plain
+    forward quotient at rtol 1e-3 is off by up to 6.7e-4 of a column (its steps were chosen for
+    the flight alone), the controlled one by 1.2e-6 (forward differences' own floor ~2e-6).
+    """
+    tight = np.asarray(jax.jit(jax.jacfwd(lambda z: _flight(z, "ad", rtol=1e-11, atol=1e-14)))(Z0))
+    assert np.all(_col_err(jac_ad, tight) < 1e-5)  # the reference has converged
+    loose = dict(rtol=1e-3, atol=1e-6)
+    plain = np.asarray(jax.jit(jax.jacfwd(lambda z: _flight(z, "ind", **loose)))(Z0))
+    ctrl = np.asarray(jax.jit(jax.jacfwd(lambda z: _flight(z, "ind", control_tangents=True, **loose)))(Z0))
+    assert np.all(_col_err(ctrl, tight) < 1e-5), _col_err(ctrl, tight)
+    assert np.max(_col_err(plain, tight)) > 1e-4, _col_err(plain, tight)  # the control is what helps
+
+
+def test_control_tangents_must_be_a_bool():
+    with pytest.raises(TypeError, match="control_tangents must be True or False"):
+        simulate_fast(P, S, 10.0, control_tangents="yes")
+
+
 def test_the_primal_of_the_jvp_is_the_flight_itself():
     """The group's lead flies exactly the flight: its steps are its own, not its copies'."""
     y, dy = jax.jvp(lambda z: _flight(z, "ind"), (Z0,), (jnp.array([1.0, 0.0, 0.0, 0.0]),))

@@ -240,6 +240,9 @@ def _group(static, cfg: Config, arrs, P, Y0, settings, tsa, t0, t1, dPk, dY0k):
     npr = P.shape[0]
     Pg, Y0g = xg[:npr], xg[npr:]
     settings_g = jnp.repeat(settings, g, axis=1)
+    if cfg.control_tangents:  # row 2: each lane's delta (0 on the lead), for the controller
+        dl = jnp.concatenate([jnp.zeros((1, n), delta.dtype)] + [delta] * (2 if central else 1), axis=0)  # (g, n)
+        settings_g = jnp.concatenate([settings_g, dl.T.reshape(1, n * g)], axis=0)
     tsg = jnp.repeat(tsa, g, axis=0)
     cfg_g = cfg._replace(group=g)  # fly_rows is always called with group 1
     res_g = _plain(static, cfg_g, arrs, Pg, Y0g, settings_g, tsg, t0, t1)

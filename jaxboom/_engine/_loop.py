@@ -61,6 +61,9 @@ class Config(NamedTuple):
     # lead): the perturbed copies of internal numerical differentiation (._flight)
     group: int = 1
     derivatives: str = "ind"  # forward-mode derivatives: "ind" (._flight) | "ad" (jax.jvp through the loop)
+    # the step-size controller also watches the group's tangents, (Y_i - Y_lead) / delta_i
+    # (settings row 2 holds each lane's delta; 0 on the lead): see solve_block
+    control_tangents: bool = False
 
 
 def _combine(Ya, h, coefs, ks):
@@ -301,7 +304,16 @@ def solve_block(f, J_of, Pall, Y0all, settings, ts_all, t0, t1, cfg: Config):
 
     ``settings`` (2, N): each flight's first step and its tolerance factor, which multiplies
     ``cfg.rtol`` and ``cfg.atol`` (an array, not part of the compilation key: one compiled
-    loop flies at any tolerance, and the flights of a batch may differ).
+    loop flies at any tolerance, and the flights of a batch may differ). With
+    ``cfg.control_tangents`` (and ``cfg.group > 1``) a third row holds each lane's perturbation
+    delta_i (0 on a group's lead), and the controller's error is the largest over the group of
+    the lead's norm and, for each perturbed lane, the norm of its tangent's error estimate
+
+        || (err_i - err_lead) / delta_i  /  (atol + rtol |(Y_i - Y_lead) / delta_i|) ||_rms,
+
+    which is what a solver would apply to the variational equations flown with the flight (the
+    tangent rows in the error norm, as diffrax does for any augmented system). The scale has a
+    floor of 16 eps |Y| (times 1 / delta): below it the lanes' difference is rounding.
 
     ``f(P, Y, t)`` is the derivative on rows; ``J_of(P)`` the inertia ratio row (for the IMEX
     split). ``ts_all``: (N, n_save) save times per flight (ignored when ``cfg.n_save == 0``).
@@ -330,6 +342,14 @@ def solve_block(f, J_of, Pall, Y0all, settings, ts_all, t0, t1, cfg: Config):
 
     def all_of(a):
         return a if g == 1 else jnp.repeat(jnp.all(a.reshape(-1, g), axis=1), g)
+
+    control = cfg.control_tangents and g > 1
+    if control and settings.shape[0] < 3:
+        raise ValueError("control_tangents needs each lane's delta in settings row 2")
+
+    def lead_cols(a):
+        """(rows, lanes): each group's lead column on all its lanes."""
+        return jnp.repeat(a.reshape(a.shape[0], -1, g)[:, :, 0], g, axis=1)
 
     dtype = Y0all.dtype
     n_save = cfg.n_save
@@ -361,6 +381,8 @@ def solve_block(f, J_of, Pall, Y0all, settings, ts_all, t0, t1, cfg: Config):
     )
     if n_save:
         carry["j"] = zi
+    if control:
+        carry["dl"] = settings[2, :lanes]
     if fsal:  # f at each lane's point, valid where "fresh" (first same as last)
         carry["F"] = jnp.zeros_like(carry["Y"])
         carry["fresh"] = jnp.zeros(lanes, bool)
@@ -394,6 +416,14 @@ def solve_block(f, J_of, Pall, Y0all, settings, ts_all, t0, t1, cfg: Config):
         kt = c["k"]  # this lane's tolerance factor
         sc = atol * kt + rtol * kt * jnp.maximum(jnp.abs(Ya[rows]), jnp.abs(Y1[rows]))
         e = lead(jax.lax.stop_gradient(jnp.sqrt(jnp.mean((err[rows] / sc) ** 2, axis=0))))
+        if control:  # the tangents' error too (docstring): the group's largest
+            dE, dYa, dY1 = (jax.lax.stop_gradient(a - lead_cols(a))[rows] for a in (err, Ya, Y1))
+            big = jnp.maximum(jnp.abs(Ya[rows]), jnp.abs(Y1[rows]))
+            fin = jnp.finfo(dtype)
+            sct = kt * (atol * c["dl"] + rtol * jnp.maximum(jnp.abs(dYa), jnp.abs(dY1)))
+            sct = sct + 16 * fin.eps * big + fin.tiny
+            et = jax.lax.stop_gradient(jnp.sqrt(jnp.mean((dE / sct) ** 2, axis=0)))
+            e = jnp.repeat(jnp.max(jnp.maximum(e, et).reshape(-1, g), axis=1), g)
         finite = all_of(jnp.isfinite(e) & jnp.all(jnp.isfinite(Y1), axis=0))
         ok = active & finite & (e <= 1.0)
         if cfg.stop_at_ground:
@@ -496,6 +526,8 @@ def solve_block(f, J_of, Pall, Y0all, settings, ts_all, t0, t1, cfg: Config):
             nl["t"] = nl["t"].at[i].set(t0)
             nl["h"] = nl["h"].at[i].set(settings[0, g])
             nl["k"] = nl["k"].at[i].set(settings[1, g])
+            if control:
+                nl["dl"] = nl["dl"].at[i].set(settings[2, g])
             nl["Y"] = nl["Y"].at[:, i].set(y0)
             nl["P"] = nl["P"].at[:, i].set(Pall[:, g])
             for key in ("n_try", "n_acc", "n_bad") + (("j",) if n_save else ()):
@@ -509,7 +541,8 @@ def solve_block(f, J_of, Pall, Y0all, settings, ts_all, t0, t1, cfg: Config):
             return todo.at[i].set(False), nl, o
 
         keys = ["idx", "next", "t", "h", "k", "Y", "P", "n_try", "n_acc", "n_bad"]
-        keys += (["j"] if n_save else []) + (["fresh"] if fsal else []) + (["m", "launch"] if cfg.metrics else [])
+        keys += (["dl"] if control else []) + (["j"] if n_save else []) + (["fresh"] if fsal else [])
+        keys += ["m", "launch"] if cfg.metrics else []
         _, lane, o = jax.lax.while_loop(lambda s: jnp.any(s[0]), retire, (finished, {k: new[k] for k in keys}, o))
         new.update(lane, out=o)
         return new
