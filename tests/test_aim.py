@@ -292,7 +292,8 @@ def test_tolerance_table_at_a_tight_table_rtol_matches_central_differences():
     """With ``table_rtol=1e-8`` the table's own flight has its tangents in the error norm
     (central differences on the flight's steps, ``control_tangents``): its spin and layover
     columns (the two that missed before) are within the issue's 1e-3 of central differences of
-    independent flights at rtol 1e-11, relative to the column's length. Measured
+    independent flights at rtol 1e-10 (the benchmark's 1e-11 costs twice the time), relative to
+    the column's length. Measured
     (``benchmarks/tolerance_table.py``, 2026-12-21): 1.3e-4, 5.2e-4 and 7.5e-5 of the speed,
     spin and layover columns; uncontrolled at rtol 1e-11 the spin column was off by 2.1e-3, and
     at the solve's rtol 1e-6 the columns are off by 1-5%: a wrong or uncontrolled derivative
@@ -305,7 +306,7 @@ def test_tolerance_table_at_a_tight_table_rtol_matches_central_differences():
     ts = np.linspace(0, case.t_max, int(case.t_max * 100) + 1)
 
     def catch(**ch):
-        f = jb.fly(case.model, res.throw.replace(**ch), case.t_max, ts=ts, rtol=1e-11, atol=1e-11)
+        f = jb.fly(case.model, res.throw.replace(**ch), case.t_max, ts=ts, rtol=1e-10, atol=1e-10)
         return np.asarray(catch_point(f.t, f.position, f.reached, 1.5, f.state.velocity)[0])
 
     for k, h in (("spin", 0.025), ("layover", 0.05)):
