@@ -273,9 +273,10 @@ def aim(
             (1e-8 suggested): one more flight at the aimed throw with ``rtol = atol =
             table_rtol`` gives it, its tangents by central differences on the flight's steps
             and in the controller's error norm (``control_tangents``, :func:`jaxboom.fly`), with
-            10 times the step limit: measured on the ``quad`` at 1e-8, every column within
-            5.2e-4 of its length of central differences of independent flights at 1e-11, and
-            every entry within 1.4e-3 of itself (``docs/aim_and_design.md``).
+            10 times the step limit. Measured on the ``quad`` against central differences of
+            independent flights at 1e-11: at 1e-8 every column within 5.2e-4 of its length
+            (every entry within 1.4e-3 of itself); at 1e-9, twice the steps, every entry within
+            4e-4 of itself (``docs/aim_and_design.md``).
 
     The catch point is where the flight comes down through ``catch_height`` after its farthest
     point (:func:`catch_point`). The solve works on the flight's nearest approach to the catch
