@@ -187,7 +187,8 @@ def fly(
             divided by its perturbation, in the same error norm: as if the variational
             equations were flown with the flight), so that the derivatives' error follows the
             tolerance too. More steps where the tangents vary fastest; no effect on a flight
-            flown without ``jax.jvp``/``jax.jacfwd``, or with ``"ad"`` (as in :func:`jaxboom.simulate_fast`).
+            flown without ``jax.jvp``/``jax.jacfwd``, or with ``"ad"`` (which the model's own
+            arrays' tangents always take) (as in :func:`jaxboom.simulate_fast`).
 
     Returns:
         A :class:`Flight`. Pure JAX: forward-mode derivatives (``jax.jvp``/``jax.jacfwd``)

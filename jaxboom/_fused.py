@@ -246,7 +246,8 @@ def simulate_fast(
             divided by its perturbation, in the same error norm: as if the variational
             equations were flown with the flight), so that the derivatives' error follows the
             tolerance too. More steps where the tangents vary fastest; no effect on a flight
-            flown without ``jax.jvp``/``jax.jacfwd``, or with ``"ad"`` (``docs/engine.md``).
+            flown without ``jax.jvp``/``jax.jacfwd``, or with ``"ad"`` (which the model's own
+            arrays' tangents always take) (``docs/engine.md``).
 
     Returns:
         Trajectory: JAX arrays, with the leading axis B for a batched input; ``metrics`` is
