@@ -182,13 +182,10 @@ def fly(
         tol_factor: multiplies ``rtol`` and ``atol``: a positive scalar or (B,) per flight
             (default 1). An array, so calls that differ only in it share one compilation (as in
             :func:`jaxboom.simulate_fast`).
-        control_tangents: ``True``: the step-size controller also watches the tangents of
-            ``"ind"``/``"ind-central"`` (each perturbed lane's difference from the flight,
-            divided by its perturbation, in the same error norm: as if the variational
-            equations were flown with the flight), so that the derivatives' error follows the
-            tolerance too. More steps where the tangents vary fastest; no effect on a flight
-            flown without ``jax.jvp``/``jax.jacfwd``, or with ``"ad"`` (which the model's own
-            arrays' tangents always take) (as in :func:`jaxboom.simulate_fast`).
+        control_tangents: ``True``: the step-size controller also watches the forward-mode
+            tangents, so that their error follows the tolerance (as in
+            :func:`jaxboom.simulate_fast`; ``aim(table_rtol=...)`` uses it). Costs steps: on a
+            linear-interpolated polar many, at every table node an element crosses.
 
     Returns:
         A :class:`Flight`. Pure JAX: forward-mode derivatives (``jax.jvp``/``jax.jacfwd``)
