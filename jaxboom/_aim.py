@@ -226,7 +226,7 @@ def aim(
     t_max: float = 8.0,
     tol: float = 0.05,
     max_iter: int = 40,
-    scan: int = 64,
+    scan: int = 32,
     rtol: float | None = None,
     save_dt: float = 0.01,
     wind=None,
@@ -256,7 +256,8 @@ def aim(
             and start the solve from the one that passes nearest, then (if that solve has not
             converged after 8 flights) from the next nearest, up to 4 starts (0: never). They spread
             +-30% in speed and spin, +-10 degrees in layover, direction and disc angle and +-5
-            degrees in elevation, inside the bounds (:data:`SCAN_SPREAD`).
+            degrees in elevation, inside the bounds (:data:`SCAN_SPREAD`), placed by the Halton
+            sequence (:func:`halton`).
         rtol: the flights' relative tolerance (default as in :func:`jaxboom.fly`: 1e-6 in
             float64).
         atol: the flights' absolute tolerance (default 1e-6 in float64).
@@ -539,10 +540,28 @@ N_STARTS, FLIGHTS_PER_START = 4, 8
 SCAN_RTOL, COARSE_RTOL = 1e-3, 1e-4
 
 
+def halton(n: int, d: int) -> np.ndarray:
+    """The first ``n`` points of the ``d``-dimensional Halton sequence in [0, 1)^d (bases 2, 3,
+    5, 7, 11, 13; d <= 6): the radical inverses of 1..n. Low discrepancy: n of them cover the
+    cube more evenly than n uniform random points (no clusters, no wide gaps)."""
+    bases = (2, 3, 5, 7, 11, 13)
+    if not 0 <= d <= len(bases):
+        raise ValueError(f"halton: d must be in 0..{len(bases)}, got {d}")
+    out = np.zeros((n, d))
+    for j, b in enumerate(bases[:d]):
+        k = np.arange(1, n + 1)
+        f = 1.0
+        while np.any(k > 0):
+            f /= b
+            out[:, j] += f * (k % b)
+            k //= b
+    return out
+
+
 def _scan_points(free: tuple, x0, box: dict, n: int) -> np.ndarray:
-    """(n, len(free)) throws spread around ``x0`` (natural units): :data:`SCAN_SPREAD`, a fixed
-    pseudo-random pattern, inside the bounds."""
-    u = np.random.default_rng(20140101).uniform(-1.0, 1.0, (n, len(free)))
+    """(n, len(free)) throws spread around ``x0`` (natural units): :data:`SCAN_SPREAD`, the
+    first ``n`` Halton points (:func:`halton`) mapped onto it, inside the bounds."""
+    u = 2.0 * halton(n, len(free)) - 1.0
     X = np.empty_like(u)
     for i, k in enumerate(free):
         kind, w = SCAN_SPREAD[k]

@@ -119,12 +119,12 @@ def test_aim_from_a_poor_guess_scans_then_solves(case, aimed):
     """The issue's poor guess for two free variables: 20% too fast and 5 degrees too much layover.
 
     Its flight crashes on the way out; the solve from it alone stalls at the landing point, 10 m
-    away (measured). The scan of 64 throws around it finds a returning one to start from.
+    away (measured). The scan of 32 throws around it finds a returning one to start from.
     """
     th = case.throw
     poor = th.replace(speed=float(th.speed) * 1.2, layover=float(th.layover) + 5.0)
     r = aim_result(case, poor, max_iter=20)
-    assert r.scanned == 64
+    assert r.scanned == 32
     assert r.converged and r.returned and r.error_m < 0.05, r.message
     assert r.throw.speed == pytest.approx(float(aimed.throw.speed), abs=0.5)  # the same solution
     assert r.throw.layover == pytest.approx(float(aimed.throw.layover), abs=1.0)
@@ -251,6 +251,37 @@ def test_aim_never_answers_with_a_catch_farther_off_than_the_first_guess(case, m
     for k in ("speed", "spin", "layover"):
         assert float(getattr(r.throw, k)) == pytest.approx(float(getattr(case.throw, k)), rel=1e-9)
     assert factors[-1] == 1.0  # the answer is a flight at the flights' own tolerance
+
+
+def test_scan_points_are_a_halton_set_inside_the_bounds():
+    """The scan's throws: the Halton sequence (radical inverses of 1..n in bases 2, 3, 5),
+    stratified in each coordinate (32 points of base 2: one in each 1/32; 27 of base 3: one in
+    each 1/27), mapped onto the spread around the guess and clipped to the bounds."""
+    import jaxboom._aim as A
+
+    def radical_inverse(i, b):
+        f, r = 1.0, 0.0
+        while i:
+            f /= b
+            r += f * (i % b)
+            i //= b
+        return r
+
+    h = A.halton(32, 3)
+    want = [[radical_inverse(i, b) for b in (2, 3, 5)] for i in range(1, 33)]
+    np.testing.assert_allclose(h, want, rtol=0, atol=1e-15)
+    assert np.all((h >= 0) & (h < 1))
+    assert sorted(np.floor(h[:, 0] * 32).astype(int)) == list(range(32))
+    assert sorted(np.floor(A.halton(27, 2)[:, 1] * 27 + 1e-9).astype(int)) == list(range(27))
+    with pytest.raises(ValueError, match="halton"):
+        A.halton(4, 7)
+    box = {"speed": (10.0, 24.0), "spin": (5.0, 20.0), "layover": (0.0, 90.0)}
+    X = A._scan_points(("speed", "spin", "layover"), np.array([20.0, 10.0, 3.0]), box, 32)
+    assert X.shape == (32, 3)
+    for i, (lo, hi) in enumerate(box.values()):
+        assert np.all((X[:, i] > lo) & (X[:, i] < hi))
+    assert X[:, 0].max() == pytest.approx(24.0, abs=1e-4)  # 20 + 30% reaches past the bound: clipped
+    assert X[:, 1].min() >= 7.0 - 1e-12 and X[:, 1].max() <= 13.0 + 1e-12  # +-30% of 10 rev/s
 
 
 def test_multistart_moves_on_when_a_start_stalls(monkeypatch):
