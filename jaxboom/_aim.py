@@ -388,18 +388,23 @@ def aim(
         tabled = prob
     # the solve's flight (with tangents), the scan and the table's flight are distinct
     # programs: compile them side by side before the first is flown (cache hits when warm),
-    # so that a first call waits for the slowest one, not for their sum
-    compile_together(
+    # so that a first call waits for the slowest one, not for their sum. The scan, the
+    # smallest, is traced first; on a first call it is flown as soon as it is compiled, while
+    # the flight with its tangents still compiles (its misses are kept for when the first
+    # guess turns out to need them: the same program of the same inputs)
+    scan_args = (scanning, jnp.asarray(X)) if scan else None
+    missed = compile_together(
+        *(((_scan_miss, scan_args),) if scan else ()),
         (_catch_and_jac, (coarse, s0)),
-        *(((_scan_miss, (scanning, jnp.asarray(X))),) if scan else ()),
         *(((_catch_and_jac, _table_args(tabled, throw, cols)),) if tabled is not None else ()),
+        meanwhile=(0, lambda compiled: np.asarray(compiled(*scan_args))) if scan else None,
     )
     first = _evaluate(coarse, s0)
     if not first.finite:
         raise ValueError("aim: the first guess gives a non-finite flight; check the model and the throw")
     starts, n_scanned = [first], 0
     if scan and not (first.found and np.linalg.norm(first.xy - np.asarray(target)) < 1.0):
-        starts, n_scanned = _scan_starts(scanning, first, X, box), int(scan)
+        starts, n_scanned = _scan_starts(scanning, first, X, box, missed), int(scan)
     ev, n_evals = _multistart(coarse, starts, int(max_iter), float(tol))
     # the solve lowers the nearest approach, which can end on a pass through the catch point
     # that is not the way down: never answer with a catch farther off than the first guess's
@@ -571,12 +576,13 @@ def _scan_points(free: tuple, x0, box: dict, n: int) -> np.ndarray:
     return X
 
 
-def _scan_starts(prob, first: _Evaluation, X: np.ndarray, box: dict) -> list:
+def _scan_starts(prob, first: _Evaluation, X: np.ndarray, box: dict, miss=None) -> list:
     """Where to start the solve from: the first guess and the throws ``X``
-    (:func:`_scan_points`), flown in one batched call; the :data:`N_STARTS` whose flights pass
-    nearest the catch point, nearest first. Only the first of them is flown again here (with
-    its Jacobian); the others lazily, as ``(s,)`` tuples, when the solve reaches them."""
-    miss = np.asarray(_scan_miss(prob, jnp.asarray(X)))
+    (:func:`_scan_points`), flown in one batched call (unless ``miss``, their misses, were
+    flown already); the :data:`N_STARTS` whose flights pass nearest the catch point, nearest
+    first. Only the first of them is flown again here (with its Jacobian); the others lazily,
+    as ``(s,)`` tuples, when the solve reaches them."""
+    miss = np.asarray(_scan_miss(prob, jnp.asarray(X)) if miss is None else miss)
     miss = np.where(np.isfinite(miss), miss, np.inf)
     lo, hi = np.asarray(prob.lo), np.asarray(prob.hi)
     cands = [(miss[j], (box_s(X[j], lo, hi),)) for j in np.argsort(miss)[:N_STARTS] if np.isfinite(miss[j])]

@@ -12,26 +12,45 @@ a cache hit too, so a warm job pays almost nothing here).
 
 from __future__ import annotations
 
-from concurrent.futures import ThreadPoolExecutor
+from concurrent.futures import ThreadPoolExecutor, wait
 
 __all__ = ["compile_together"]
 
 
-def compile_together(*calls) -> None:
+def compile_together(*calls, meanwhile=None, grace_s: float = 0.1):
     """Compile ``(jitted_fn, args)`` pairs in parallel threads; returns when all are compiled.
 
     Args:
         *calls: pairs of a ``jax.jit`` / ``equinox.filter_jit`` function and the tuple of
             arguments it will be called with (only their shapes, dtypes and static parts matter).
+            They are traced in this order: put first the one whose compilation should start
+            first.
+        meanwhile: ``None``, or ``(i, task)``: when call ``i`` is compiled and another is still
+            compiling ``grace_s`` seconds later (a cold start: a warm one finds every program
+            in the caches at once), run ``task(compiled_i)`` in the calling thread while they
+            finish, and return its result. The calling thread would only wait there: a job
+            that will call program ``i`` anyway can do so in the time the others take.
+        grace_s: how long the others may take after call ``i`` and still count as compiled.
+
+    Returns:
+        ``task``'s result, or None (no ``meanwhile``, or every program was ready).
 
     Raises:
-        Whatever tracing or compiling raises, in the calling thread.
+        Whatever tracing, compiling or ``task`` raises, in the calling thread.
     """
-    if len(calls) < 2:
+    if len(calls) < 2 and meanwhile is None:
         for fn, args in calls:
             fn.lower(*args).compile()
-        return
+        return None
     with ThreadPoolExecutor(max_workers=len(calls), thread_name_prefix="jaxboom-compile") as pool:
         jobs = [pool.submit(fn.lower(*args).compile) for fn, args in calls]
+        result = None
+        if meanwhile is not None:
+            i, task = meanwhile
+            compiled = jobs[i].result()
+            others = [job for k, job in enumerate(jobs) if k != i]
+            if wait(others, timeout=grace_s).not_done:
+                result = task(compiled)
         for job in jobs:
             job.result()
+    return result

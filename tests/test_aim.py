@@ -242,7 +242,7 @@ def test_aim_never_answers_with_a_catch_farther_off_than_the_first_guess(case, m
         return ev(prob, s, 0.83, 0.85) if np.allclose(s, first["s"]) else ev(prob, s, 0.001, 8.2)
 
     monkeypatch.setattr(A, "_evaluate", fake_evaluate)
-    monkeypatch.setattr(A, "compile_together", lambda *calls: None)  # nothing is flown: nothing to compile
+    monkeypatch.setattr(A, "compile_together", lambda *calls, **kw: None)  # nothing is flown: nothing to compile
     monkeypatch.setattr(A, "_multistart", lambda prob, starts, m, tol: (ev(prob, starts[0].s + 0.05, 0.001, 8.2), 5))
     monkeypatch.setattr(A, "_levenberg_marquardt", lambda prob, st, m, tol: (ev(prob, st.s + 0.05, 0.001, 8.2), 3))
     r = jb.aim(case.model, case.throw)

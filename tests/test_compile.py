@@ -48,3 +48,36 @@ def test_compile_together_raises_in_the_caller():
     f, g, _ = _pair()
     with pytest.raises(TypeError):
         compile_together((f, (jnp.arange(3.0),)), (g, ("not an array",)))
+
+
+class _Program:
+    """A stand-in for a jitted function: ``lower(...).compile()`` sleeps ``delay`` s and returns
+    a callable that gives ``value`` (``compile_together`` uses nothing else)."""
+
+    def __init__(self, delay, value):
+        self.delay, self.value, self.lowered = delay, value, []
+
+    def lower(self, *args):
+        self.lowered.append(args)
+        return self
+
+    def compile(self):
+        import time
+
+        time.sleep(self.delay)
+        return lambda *a: (self.value, a)
+
+
+def test_meanwhile_runs_the_task_while_another_program_compiles():
+    """A cold start: the task flies program 0 while program 1 still compiles, and its result
+    comes back; when every program is ready at once (warm), the task is not run."""
+    fast, slow = _Program(0.0, "scan"), _Program(1.0, "flight")
+    got = compile_together((fast, (1,)), (slow, (2,)), meanwhile=(0, lambda c: c("X")))
+    assert got == ("scan", ("X",))
+    assert fast.lowered == [(1,)] and slow.lowered == [(2,)]
+    ran = []
+    warm = compile_together((_Program(0.0, "a"), ()), (_Program(0.0, "b"), ()), meanwhile=(0, ran.append))
+    assert warm is None and ran == []
+    # the task's own errors reach the caller
+    with pytest.raises(ZeroDivisionError):
+        compile_together((fast, (1,)), (slow, (2,)), meanwhile=(0, lambda c: 1 / 0))
