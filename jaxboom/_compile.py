@@ -7,7 +7,8 @@ machine that is 20-30 s of a first call, on one core. XLA's compiler releases Py
 caller's JAX configuration applies), and hands each lowered program to its own thread to
 compile while the next is traced. The compiled executables land in JAX's own caches: the
 ordinary calls that follow reuse them (a later ``lower`` and ``compile`` of the same shapes is
-a cache hit too, so a warm job pays almost nothing here).
+a cache hit too, so a warm job pays almost nothing here). On a first call the calling thread
+can also run the first-compiled program while the others compile (``meanwhile``).
 """
 
 from __future__ import annotations
@@ -29,7 +30,8 @@ def compile_together(*calls, meanwhile=None, grace_s: float = 0.1):
             compiling ``grace_s`` seconds later (a cold start: a warm one finds every program
             in the caches at once), run ``task(compiled_i)`` in the calling thread while they
             finish, and return its result. The calling thread would only wait there: a job
-            that will call program ``i`` anyway can do so in the time the others take.
+            that may need program ``i``'s result (``aim``'s scan: needed when the first guess
+            misses) computes it in the time the others take, on a core they leave idle.
         grace_s: how long the others may take after call ``i`` and still count as compiled.
 
     Returns:
