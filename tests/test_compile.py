@@ -76,7 +76,7 @@ def test_meanwhile_runs_the_task_while_another_program_compiles():
     assert got == ("scan", ("X",))
     assert fast.lowered == [(1,)] and slow.lowered == [(2,)]
     ran = []
-    warm = compile_together((_Program(0.0, "a"), ()), (_Program(0.0, "b"), ()), meanwhile=(0, ran.append))
+    warm = compile_together((_Program(0.0, "a"), ()), (_Program(0.0, "b"), ()), meanwhile=(0, ran.append), grace_s=2.0)
     assert warm is None and ran == []
     # the task's own errors reach the caller
     with pytest.raises(ZeroDivisionError):
