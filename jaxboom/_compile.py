@@ -13,12 +13,19 @@ can also run the first-compiled program while the others compile (``meanwhile``)
 
 from __future__ import annotations
 
-from concurrent.futures import ThreadPoolExecutor, wait
+import time
+from concurrent.futures import ThreadPoolExecutor
 
 __all__ = ["compile_together"]
 
 
-def compile_together(*calls, meanwhile=None, grace_s: float = 0.1):
+def _timed(compile_fn):
+    t0 = time.perf_counter()
+    out = compile_fn()
+    return out, time.perf_counter() - t0
+
+
+def compile_together(*calls, meanwhile=None, min_compile_s: float = 1.0):
     """Compile ``(jitted_fn, args)`` pairs in parallel threads; returns when all are compiled.
 
     Args:
@@ -26,16 +33,17 @@ def compile_together(*calls, meanwhile=None, grace_s: float = 0.1):
             arguments it will be called with (only their shapes, dtypes and static parts matter).
             They are traced in this order: put first the one whose compilation should start
             first.
-        meanwhile: ``None``, or ``(i, task)``: when call ``i`` is compiled and another is still
-            compiling ``grace_s`` seconds later (a cold start: a warm one finds every program
-            in the caches at once), run ``task(compiled_i)`` in the calling thread while they
-            finish, and return its result. The calling thread would only wait there: a job
-            that may need program ``i``'s result (``aim``'s scan: needed when the first guess
-            misses) computes it in the time the others take, on a core they leave idle.
-        grace_s: how long the others may take after call ``i`` and still count as compiled.
+        meanwhile: ``None``, or ``(i, task)``: when call ``i`` has been compiled (not found in
+            a cache: its compilation took over ``min_compile_s``) and another is still
+            compiling, run ``task(compiled_i)`` in the calling thread while they finish, and
+            return its result. The calling thread would only wait there: a job that may need
+            program ``i``'s result (``aim``'s scan: needed when the first guess misses)
+            computes it in the time the others take, on a core they leave idle. A warm call
+            (the programs in JAX's caches, in memory or on disk) never runs it.
+        min_compile_s: s, how long call ``i``'s compilation must take to count as a first one.
 
     Returns:
-        ``task``'s result, or None (no ``meanwhile``, or every program was ready).
+        ``task``'s result, or None (no ``meanwhile``, or the programs were ready).
 
     Raises:
         Whatever tracing, compiling or ``task`` raises, in the calling thread.
@@ -45,13 +53,12 @@ def compile_together(*calls, meanwhile=None, grace_s: float = 0.1):
             fn.lower(*args).compile()
         return None
     with ThreadPoolExecutor(max_workers=len(calls), thread_name_prefix="jaxboom-compile") as pool:
-        jobs = [pool.submit(fn.lower(*args).compile) for fn, args in calls]
+        jobs = [pool.submit(_timed, fn.lower(*args).compile) for fn, args in calls]
         result = None
         if meanwhile is not None:
             i, task = meanwhile
-            compiled = jobs[i].result()
-            others = [job for k, job in enumerate(jobs) if k != i]
-            if wait(others, timeout=grace_s).not_done:
+            compiled, seconds = jobs[i].result()
+            if seconds > min_compile_s and not all(job.done() for k, job in enumerate(jobs) if k != i):
                 result = task(compiled)
         for job in jobs:
             job.result()

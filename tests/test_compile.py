@@ -69,15 +69,23 @@ class _Program:
 
 
 def test_meanwhile_runs_the_task_while_another_program_compiles():
-    """A cold start: the task flies program 0 while program 1 still compiles, and its result
-    comes back; when every program is ready at once (warm), the task is not run."""
-    fast, slow = _Program(0.0, "scan"), _Program(1.0, "flight")
-    got = compile_together((fast, (1,)), (slow, (2,)), meanwhile=(0, lambda c: c("X")))
+    """A cold start: program 0 compiled (it took over ``min_compile_s``) while program 1 still
+    compiles: the task flies program 0 and its result comes back. Warm (every program in the
+    caches at once), or program 0 found in a cache (a persistent cache on disk: quick) while
+    program 1 still loads: the task is not run."""
+    fast, slow = _Program(0.3, "scan"), _Program(1.5, "flight")
+    got = compile_together((fast, (1,)), (slow, (2,)), meanwhile=(0, lambda c: c("X")), min_compile_s=0.1)
     assert got == ("scan", ("X",))
     assert fast.lowered == [(1,)] and slow.lowered == [(2,)]
     ran = []
-    warm = compile_together((_Program(0.0, "a"), ()), (_Program(0.0, "b"), ()), meanwhile=(0, ran.append), grace_s=2.0)
+    warm = compile_together((_Program(0.0, "a"), ()), (_Program(0.0, "b"), ()), meanwhile=(0, ran.append))
     assert warm is None and ran == []
+    cached = compile_together((_Program(0.0, "a"), ()), (_Program(0.5, "b"), ()), meanwhile=(0, ran.append))
+    assert cached is None and ran == []
+    done = compile_together(
+        (_Program(0.3, "a"), ()), (_Program(0.0, "b"), ()), meanwhile=(0, ran.append), min_compile_s=0.1
+    )
+    assert done is None and ran == []  # compiled, but nothing left to wait for
     # the task's own errors reach the caller
     with pytest.raises(ZeroDivisionError):
-        compile_together((fast, (1,)), (slow, (2,)), meanwhile=(0, lambda c: 1 / 0))
+        compile_together((fast, (1,)), (slow, (2,)), meanwhile=(0, lambda c: 1 / 0), min_compile_s=0.1)
