@@ -39,7 +39,9 @@ def compile_together(*calls, meanwhile=None, min_compile_s: float = 1.0):
             return its result. The calling thread would only wait there: a job that may need
             program ``i``'s result (``aim``'s scan: needed when the first guess misses)
             computes it in the time the others take, on a core they leave idle. A warm call
-            (the programs in JAX's caches, in memory or on disk) never runs it.
+            does not run it: in memory a cached program is ready at once, and one loaded from
+            JAX's persistent cache on disk loads faster than ``min_compile_s`` (measured for
+            ``aim``'s programs, ``docs/aim_and_design.md``).
         min_compile_s: s, how long call ``i``'s compilation must take to count as a first one.
 
     Returns:

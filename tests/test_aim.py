@@ -284,6 +284,27 @@ def test_scan_points_are_a_halton_set_inside_the_bounds():
     assert X[:, 1].min() >= 7.0 - 1e-12 and X[:, 1].max() <= 13.0 + 1e-12  # +-30% of 10 rev/s
 
 
+def test_scan_starts_use_misses_flown_already(monkeypatch):
+    """The misses a first call flew during the compilation are used as they are: nothing is
+    flown again, and the starts are the nearest scanned throws (then the first guess), in order."""
+    import jaxboom._aim as A
+
+    def no_flight(*a):
+        raise AssertionError("the scan was flown again")
+
+    monkeypatch.setattr(A, "_scan_miss", no_flight)
+    prob = type("P", (), {"lo": np.array([0.0]), "hi": np.array([10.0])})()
+    X = np.array([[1.0], [2.0], [3.0], [4.0], [5.0], [6.0]])
+    miss = np.array([5.0, 0.5, np.nan, 0.2, 3.0, 9.0])
+    first = A._Evaluation(
+        np.zeros(1), np.zeros(1), np.array([1.0, 0, 0]), np.eye(3, 1), np.ones(2), np.eye(2, 1), 7.0, True
+    )
+    starts = A._scan_starts(prob, first, X, {"speed": (0.0, 10.0)}, miss)
+    assert len(starts) == A.N_STARTS == 4
+    xs = [float(A.box_x(prob.lo, prob.hi, st[0])[0]) for st in starts if st is not first]
+    assert xs == pytest.approx([4.0, 2.0, 5.0]) and starts[2] is first  # misses 0.2, 0.5, (1.0), 3.0
+
+
 def test_multistart_moves_on_when_a_start_stalls(monkeypatch):
     """The solve from the nearest scanned throw stalls: the next start is flown and solved, the
     converged one is returned, and the flights are counted against max_iter (no flights here:
