@@ -383,6 +383,76 @@ def test_engine_matches_diffrax_reference():
     np.testing.assert_allclose(np.asarray(f.state.omega), np.asarray(sol.ys.omega), rtol=0, atol=1e-5)  # of 63 rad/s
 
 
+def test_landing_point_matches_a_diffrax_event():
+    """The landing: the engine's secant steps onto the ground, then one Newton step along f at
+    the last point, f carried from the loop's last accepted step (first same as last). Against
+    diffrax's event with a Newton root finder at tight tolerances (the C2 polar; Dopri5 at rtol
+    1e-10 lands 1-3e-9 s from the reference, whatever the rounding of the inflow solve moves in
+    its steps); and at the default tolerances, where
+    the secant steps stop within atol (1e-6 m) of the ground, the Newton step must land it to
+    rounding: with f taken at another point it would be off by about h |df/dt| / |f| of that.
+    Throws from 0.6 m, aimed down, land within 0.2 s; batched, so that lanes finish at
+    different iterations."""
+    import optimistix as optx
+
+    case = jb.load_case("smartboomerang_4w", n_elements=4, quadrature="gauss", interpolation="smooth")
+    throws = [case.throw.replace(height=0.6, elevation=e) for e in (-25.0, -10.0)]
+    keys = ("speed", "spin", "layover", "disc_angle", "elevation", "direction", "height")
+    batch = Throw(**{k: jnp.asarray([getattr(t, k) for t in throws]) for k in keys})
+    tight = jb.fly(case.model, batch, 2.0, rtol=1e-10, atol=1e-10)
+    default = jb.fly(case.model, batch, 2.0)
+    for f in (tight, default):
+        assert [int(s) for s in f.status] == [int(jb.Status.GROUND)] * 2
+    assert float(jnp.max(jnp.abs(default.final.position[:, 2]))) < 1e-10
+    for i, th in enumerate(throws):
+        ev = diffrax.Event(lambda t, y, args, **kw: y.position[2], root_finder=optx.Newton(rtol=1e-13, atol=1e-13))
+        sol = diffrax.diffeqsolve(
+            diffrax.ODETerm(lambda t, y, a: case.model(t, y)),
+            diffrax.Dopri8(),
+            0.0,
+            2.0,
+            1e-4,
+            initial_state(th, 1),
+            stepsize_controller=diffrax.PIDController(rtol=1e-11, atol=1e-11),
+            event=ev,
+            max_steps=100_000,
+        )
+        assert float(tight.t_end[i]) == pytest.approx(float(sol.ts[-1]), abs=1e-8)
+        np.testing.assert_allclose(np.asarray(tight.final.position[i]), np.asarray(sol.ys.position[-1]), atol=1e-7)
+        assert float(default.t_end[i]) == pytest.approx(float(sol.ts[-1]), abs=1e-6)
+
+
+def test_a_body_flight_traces_the_derivative_twice_and_the_inflow_solve_its_loads_a_fixed_number_of_times():
+    """Compile cost (each trace of the derivative is compiled again, and the blade-element loads
+    with their inflow solve are most of a flight's program): a body flight traces the model's
+    rates twice, for the first-step estimate and in the stage loop; the landing step reuses f
+    at the last point, not a third evaluation after the loop (it used to). The inflow solve
+    traces the loads five times (its first iteration with a JVP, the loop of the others, the
+    loads at the root, the custom root's residual twice), whatever ``inflow_iterations``:
+    its iterations used to be unrolled (9 traces at the default 5 iterations)."""
+    traced = []
+
+    class Counting(BladeElement):
+        def rates(self, q, v, w, wind):
+            traced.append("rates")
+            return super().rates(q, v, w, wind)
+
+        def _element_loads(self, el, vb, w, v):
+            traced.append("loads")
+            return super()._element_loads(el, vb, w, v)
+
+    b = jb.Boomerang.from_blades(n_blades=2, length=0.2, chord=0.04, mass=0.08)
+    for it in (2, 7):
+        traced.clear()
+        m = Counting(b, n_elements=3, inflow_iterations=it)
+        jax.make_jaxpr(m.loads)(jnp.array([20.0, 1.0, -0.5]), jnp.array([0.5, -0.3, 70.0]))
+        assert traced.count("loads") == 5, it
+    traced.clear()
+    flight = jb.fly(Counting(b, n_elements=3), Throw(speed=20.0, spin=10.0, layover=30.0, height=0.4), 2.0)
+    assert int(flight.status) == int(jb.Status.GROUND)
+    assert traced.count("rates") == 2
+
+
 # -- throws, mirror, gradients ----------------------------------------------------------------
 
 

@@ -364,6 +364,11 @@ def solve_block(f, J_of, Pall, Y0all, settings, ts_all, t0, t1, cfg: Config):
     )
     if n_save:
         out["save"] = jnp.full((ns, n + 1, n_save), inf, dtype)
+    # first same as last: f at each flight's last point comes from the loop, for the landing
+    # step below (no evaluation of f after the loop: one trace and compilation of f fewer)
+    land_f = fsal and cfg.stop_at_ground
+    if land_f:
+        out["F"] = jnp.zeros((ns, n + 1), dtype)
     if cfg.metrics:
         out["metrics"] = _Metrics(*(jnp.zeros(n + 1, a.dtype) for a in _metrics_init(Y0all[:, :1], t0 + zf[:1], pos)))
     carry = dict(
@@ -510,6 +515,8 @@ def solve_block(f, J_of, Pall, Y0all, settings, ts_all, t0, t1, cfg: Config):
             o["t"] = o["t"].at[col].set(t[i])
             o["status"] = o["status"].at[col].set(status[i])
             o["steps"] = o["steps"].at[col].set(n_acc[i])
+            if land_f:  # f(Y1) of the accepted last step: f at the point written above
+                o["F"] = o["F"].at[:, col].set(new["F"][:, i])
             if cfg.metrics:
                 mi = _Metrics(*(a[i] for a in new["m"]))
                 fin = _metrics_finish(mi, c["launch"][:, i], Ya[:, i], t[i], pos)
@@ -558,7 +565,7 @@ def solve_block(f, J_of, Pall, Y0all, settings, ts_all, t0, t1, cfg: Config):
         # One Newton step onto X1 = 0 along f: moves the point by at most ~atol, and its
         # tangent is the implicit-function derivative of the landing point.
         ground = res["status"] == GROUND
-        F = f(Pall, res["Y"], res["t"])
+        F = o["F"][:, :n] if land_f else f(Pall, res["Y"], res["t"])
         dtau = jnp.where(ground, -res["Y"][X] / jnp.where(ground, F[X], 1.0), 0.0)
         res["Y"] = jnp.where(ground, res["Y"] + dtau * F, res["Y"])  # other lanes untouched
         res["t"] = res["t"] + dtau

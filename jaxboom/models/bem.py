@@ -213,7 +213,11 @@ class BladeElement(eqx.Module):
         ``inflow="source"`` (positive feedback: T rises with v) it takes a Newton step on G,
         bisection when the step leaves the bracket. ``inflow_iterations`` in all, then both
         continue until the step is below 1e-10 (1 + |v|) (:func:`_stop_tol`), at most 60 in
-        all. The loads returned are those at the last iterate: no value is carried over from an
+        all. The iterations after the first run in one ``while_loop`` (the first
+        ``inflow_iterations - 1`` of them unconditionally), so the loads are traced and compiled
+        once for all of them, not once per unrolled iteration (the `vee`'s flight: its first
+        call 9.1-12.2 s -> 6.1-6.8 s with the landing change of the engine, same spell). The
+        loads returned are those at the last iterate: no value is carried over from an
         earlier evaluation or step. With the source's sign, where G also changes
         sign between 0 and -v (roots on both sides of 0, at hover speeds) the inflow is
         undefined and v is NaN.
@@ -292,10 +296,10 @@ class BladeElement(eqx.Module):
             lo, hi = -vmax, vmax
             v_prev = v
             v, lo, hi = newton(v, T, slope, lo, hi)
-            for _k in range(self.inflow_iterations - 1):
-                T, slope = secant(v, v_prev, T, slope)
-                v_prev = v
-                v, lo, hi = newton(v, T, slope, lo, hi)
+            # the other inflow_iterations - 1 iterations run in the loop below, unconditionally
+            # (the same arithmetic as unrolled, but the loads are traced and compiled once:
+            # see _solve_inflow's docstring)
+            m = self.inflow_iterations - 1
 
             # G need not be monotone. With the source's sign (positive feedback, dT/dv > 0) at
             # hover speeds (~3 m/s) G can fall before it rises (measured on the four-wing case:
@@ -311,7 +315,8 @@ class BladeElement(eqx.Module):
 
             def more(c):
                 v, v_prev, *_, k = c
-                return (k < _MAX_ITERATIONS) & jnp.any(jnp.abs(v - v_prev) > stop * (1 + jnp.abs(v)))
+                unconverged = jnp.any(jnp.abs(v - v_prev) > stop * (1 + jnp.abs(v)))
+                return (k < m) | ((k < m + _MAX_ITERATIONS) & unconverged)
 
             def once(c):
                 v, v_prev, T, slope, lo, hi, k = c
