@@ -174,6 +174,7 @@ def test_induced_velocity_solves_the_momentum_equation_in_a_descent():
     el = b.elements(model.n_elements, model.quadrature)
     rs = 2 * model.rho * b.disc_area
 
+    @eqx.filter_jit  # one compilation per model and shape, not one per eager operation
     def resid(m, vb_, w_):
         v = m.inflow_velocity(vb_, w_)
         T = m._element_loads(el, vb_, w_, v)[0][2]
@@ -187,7 +188,7 @@ def test_induced_velocity_solves_the_momentum_equation_in_a_descent():
         assert float(r) < 1e-10, it
     # the tangent of the inflow in the state: finite, and central differences agree
     d = jnp.array([0.3, -0.2, 1.0])
-    v_of = lambda s: model.inflow_velocity(tuple(jnp.asarray(vb) + s * d), w)
+    v_of = jax.jit(lambda s: model.inflow_velocity(tuple(jnp.asarray(vb) + s * d), w))
     _, tan = jax.jvp(v_of, (0.0,), (1.0,))
     fd = (v_of(1e-6) - v_of(-1e-6)) / 2e-6
     assert float(tan) == pytest.approx(float(fd), rel=1e-5)
@@ -219,6 +220,7 @@ def test_induced_velocity_derivative_is_the_implicit_functions():
     w = jnp.asarray(rng.normal(size=(64, 3)) * np.array([3.0, 3.0, 70.0]))
     vb = vb.at[:, 2].mul(0.2)
 
+    @eqx.filter_jit  # compiled once per model (eagerly, each operation compiles on its own)
     def v_of(m, s):  # inflow along a direction in (vb, omega, rho)
         return BladeElement(cross, rho=m.rho + 0.05 * s, inflow_iterations=m.inflow_iterations).inflow_velocity(
             tuple((vb + s * jnp.array([1.0, -0.5, 0.3])).T), tuple((w + s * jnp.array([0.2, 0.1, 2.0])).T)
