@@ -402,26 +402,32 @@ def test_landing_point_matches_a_diffrax_event():
     keys = ("speed", "spin", "layover", "disc_angle", "elevation", "direction", "height")
     batch = Throw(**{k: jnp.asarray([getattr(t, k) for t in throws]) for k in keys})
     tight = jb.fly(case.model, batch, 2.0, rtol=1e-10, atol=1e-10)
-    default = jb.fly(case.model, batch, 2.0)
+    default = jb.fly(case.model, batch, 2.0, rtol=1e-10, atol=1e-10, tol_factor=1e4)  # the defaults, 1e-6
     for f in (tight, default):
         assert [int(s) for s in f.status] == [int(jb.Status.GROUND)] * 2
     assert float(jnp.max(jnp.abs(default.final.position[:, 2]))) < 1e-10
-    for i, th in enumerate(throws):
-        ev = diffrax.Event(lambda t, y, args, **kw: y.position[2], root_finder=optx.Newton(rtol=1e-13, atol=1e-13))
+    ev = diffrax.Event(lambda t, y, args, **kw: y.position[2], root_finder=optx.Newton(rtol=1e-13, atol=1e-13))
+
+    @jax.jit
+    @jax.vmap
+    def reference(st0):  # both throws in one compilation
         sol = diffrax.diffeqsolve(
             diffrax.ODETerm(lambda t, y, a: case.model(t, y)),
-            diffrax.Dopri8(),
+            diffrax.Dopri5(),  # (Dopri8's 13 stages each compile the loads: 4x the compilation)
             0.0,
             2.0,
             1e-4,
-            initial_state(th, 1),
-            stepsize_controller=diffrax.PIDController(rtol=1e-11, atol=1e-11),
+            st0,
+            stepsize_controller=diffrax.PIDController(rtol=1e-12, atol=1e-12),
             event=ev,
             max_steps=100_000,
         )
-        assert float(tight.t_end[i]) == pytest.approx(float(sol.ts[-1]), abs=1e-8)
-        np.testing.assert_allclose(np.asarray(tight.final.position[i]), np.asarray(sol.ys.position[-1]), atol=1e-7)
-        assert float(default.t_end[i]) == pytest.approx(float(sol.ts[-1]), abs=1e-6)
+        return sol.ts[-1], sol.ys.position[-1]
+
+    t_ref, p_ref = reference(jax.tree_util.tree_map(lambda *a: jnp.stack(a), *[initial_state(t, 1) for t in throws]))
+    np.testing.assert_allclose(np.asarray(tight.t_end), np.asarray(t_ref), rtol=0, atol=1e-8)
+    np.testing.assert_allclose(np.asarray(tight.final.position), np.asarray(p_ref), rtol=0, atol=1e-7)
+    np.testing.assert_allclose(np.asarray(default.t_end), np.asarray(t_ref), rtol=0, atol=1e-6)
 
 
 def test_a_body_flight_traces_the_derivative_twice_and_the_inflow_solve_its_loads_a_fixed_number_of_times():
