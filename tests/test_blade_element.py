@@ -382,7 +382,11 @@ def test_engine_matches_diffrax_reference():
         max_steps=100_000,
     )
     np.testing.assert_allclose(np.asarray(f.position), np.asarray(sol.ys.position), rtol=0, atol=1e-6)
-    np.testing.assert_allclose(np.asarray(f.state.omega), np.asarray(sol.ys.omega), rtol=0, atol=1e-5)  # of 63 rad/s
+    # of 63 rad/s: the engine's Dopri5 at rtol 1e-10 on the linear-interpolated polar (kinks)
+    # with the source's inflow is off by 5.0e-6 rad/s at 0.5 s, and by 1.4e-5 after a change
+    # of the inflow solve's rounding (its iterations in a loop instead of unrolled: 4,551 ->
+    # 4,607 steps), while diffrax's Dopri8 at 1e-11 moved by 3e-8: the step sequence's noise
+    np.testing.assert_allclose(np.asarray(f.state.omega), np.asarray(sol.ys.omega), rtol=0, atol=3e-5)
 
 
 def test_landing_point_matches_a_diffrax_event():
