@@ -87,8 +87,7 @@ def test_fast_catch_design_improves_the_catch_time_and_keeps_returning(fast):
 
 
 def test_metric_jacobian_matches_central_differences(case):
-    """Forward-mode d(catch time, catch point, range)/ds against central differences in s,
-    along two directions that move all three variables.
+    """Forward-mode d(catch time, catch point, range)/ds against central differences in s.
 
     Checked at rtol 1e-8, where the discrete flight map is smooth enough for both to be the
     derivative. At the design's default rtol 1e-6 the forward-mode derivative is that of the
@@ -117,18 +116,18 @@ def test_metric_jacobian_matches_central_differences(case):
     assert (prob.integrator.rtol, prob.integrator.atol) == (1e-8, 1e-11)
     _, _, jac = real(prob, s0)
     h = 1e-3
-    # two directions (four flights, not six: each flight at rtol 1e-8 costs seconds), each
-    # moving all three variables with unequal weights, so that no column's error can hide
-    for d in (np.array([1.0, -0.6, 0.35]), np.array([-0.3, 0.5, 1.0])):
-        e = jnp.asarray(d * h)
-        fd = np.asarray(real(prob, s0 + e)[0] - real(prob, s0 - e)[0])[0] / (2 * h)
-        jd = np.asarray(jac[0]) @ d
-        size = np.abs(np.asarray(jac[0])) @ np.abs(d)  # each entry's scale: its columns' moves, added
-        pos = max(size[1], size[2], size[4])  # catch x, catch y, range: m per unit s
+    fds = []
+    for k in range(3):
+        e = jnp.zeros(3).at[k].set(h)
+        fds.append(np.asarray(real(prob, s0 + e)[0] - real(prob, s0 - e)[0])[0] / (2 * h))
+    t_scale = max(abs(fd[0]) for fd in fds)
+    for k, fd in enumerate(fds):
+        jk = np.asarray(jac[0, :, k])
+        pos = max(abs(fd[1]), abs(fd[2]), abs(fd[4]))  # catch x, catch y, range: m per unit s
         for i in (1, 2, 4):
-            assert abs(jd[i] - fd[i]) <= 0.02 * pos, (d, i, jd[i], fd[i])
+            assert abs(jk[i] - fd[i]) <= 0.02 * pos, (k, i, jk[i], fd[i])
         # catch time, s per unit s (dt_c = -dz / v_z: the shallow descent amplifies errors)
-        assert abs(jd[0] - fd[0]) <= 0.02 * size[0], (d, jd[0], fd[0])
+        assert abs(jk[0] - fd[0]) <= 0.02 * t_scale, (k, jk[0], fd[0])
 
 
 def test_a_custom_objective_is_the_builtin_when_it_says_the_same(fast, case):
