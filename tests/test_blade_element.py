@@ -369,7 +369,11 @@ def test_engine_matches_diffrax_reference():
     case = jb.load_case("smartboomerang_4w", n_elements=8, quadrature="gauss")
     st0 = initial_state(case.throw, 1)
     ts = np.linspace(0.0, 0.5, 6)
-    f = jb.fly(case.model, case.throw, 0.5, ts=ts, rtol=1e-10, atol=1e-10)
+    # rtol 1e-11: on the linear-interpolated (kinked) polar with the source's inflow the engine's
+    # Dopri5 at 1e-10 was off by 5.0e-6 rad/s at 0.5 s, and by 1.4e-5 after a rounding-level
+    # change of the inflow solve (4,551 -> 4,607 steps: the step sequence's noise); at 1e-11,
+    # 1.3e-6 rad/s and 2.6e-8 m (9,563 steps)
+    f = jb.fly(case.model, case.throw, 0.5, ts=ts, rtol=1e-11, atol=1e-11)
     sol = diffrax.diffeqsolve(
         diffrax.ODETerm(lambda t, y, a: case.model(t, y)),
         diffrax.Dopri8(),
@@ -382,11 +386,7 @@ def test_engine_matches_diffrax_reference():
         max_steps=100_000,
     )
     np.testing.assert_allclose(np.asarray(f.position), np.asarray(sol.ys.position), rtol=0, atol=1e-6)
-    # of 63 rad/s: the engine's Dopri5 at rtol 1e-10 on the linear-interpolated polar (kinks)
-    # with the source's inflow is off by 5.0e-6 rad/s at 0.5 s, and by 1.4e-5 after a change
-    # of the inflow solve's rounding (its iterations in a loop instead of unrolled: 4,551 ->
-    # 4,607 steps), while diffrax's Dopri8 at 1e-11 moved by 3e-8: the step sequence's noise
-    np.testing.assert_allclose(np.asarray(f.state.omega), np.asarray(sol.ys.omega), rtol=0, atol=3e-5)
+    np.testing.assert_allclose(np.asarray(f.state.omega), np.asarray(sol.ys.omega), rtol=0, atol=1e-5)  # of 63 rad/s
 
 
 def test_landing_point_matches_a_diffrax_event():
