@@ -389,22 +389,36 @@ def test_engine_matches_diffrax_reference():
     np.testing.assert_allclose(np.asarray(f.state.omega), np.asarray(sol.ys.omega), rtol=0, atol=1e-5)  # of 63 rad/s
 
 
-def test_landing_point_matches_a_diffrax_event():
-    """The landing: the engine's secant steps onto the ground, then one Newton step along f at
-    the last point, f carried from the loop's last accepted step (first same as last). Against
-    diffrax's event with a Newton root finder at tight tolerances (the C2 polar; Dopri5 at rtol
-    1e-10 lands 1-3e-9 s from the reference, whatever the rounding of the inflow solve moves in
-    its steps); and at the default tolerances, where
-    the secant steps stop within atol (1e-6 m) of the ground, the Newton step must land it to
-    rounding: with f taken at another point it would be off by about h |df/dt| / |f| of that.
-    Throws from 0.6 m, aimed down, land within 0.2 s; batched, so that lanes finish at
-    different iterations."""
-    import optimistix as optx
-
+def _landing_throws():
+    """Throws from 0.6 m, aimed down, that land within 0.2 s; batched, so that lanes finish at
+    different iterations (the C2 polar)."""
     case = jb.load_case("smartboomerang_4w", n_elements=4, quadrature="gauss", interpolation="smooth")
     throws = [case.throw.replace(height=0.6, elevation=e) for e in (-25.0, -10.0)]
     keys = ("speed", "spin", "layover", "disc_angle", "elevation", "direction", "height")
-    batch = Throw(**{k: jnp.asarray([getattr(t, k) for t in throws]) for k in keys})
+    return case, throws, Throw(**{k: jnp.asarray([getattr(t, k) for t in throws]) for k in keys})
+
+
+def test_the_landing_step_puts_the_point_on_the_ground():
+    """The landing: the engine's secant steps onto the ground stop within atol (1e-6 m at the
+    default tolerances), then one Newton step along f at the last point, f carried from the
+    loop's last accepted step (first same as last), must land it to rounding: with f taken at
+    another point it would be off by about h |df/dt| / |f| of that. (Against diffrax's event:
+    ``test_landing_point_matches_a_diffrax_event``, in the slow tail.)"""
+    case, _, batch = _landing_throws()
+    f = jb.fly(case.model, batch, 2.0)
+    assert [int(s) for s in f.status] == [int(jb.Status.GROUND)] * 2
+    assert float(jnp.max(jnp.abs(f.final.position[:, 2]))) < 1e-10
+
+
+@pytest.mark.slow  # the diffrax reference's compilation of the blade-element loads: 40-45 s
+def test_landing_point_matches_a_diffrax_event():
+    """The landing time and point against diffrax's event with a Newton root finder at tight
+    tolerances (Dopri5 at rtol 1e-10 lands 1-3e-9 s from the reference, whatever the rounding
+    of the inflow solve moves in its steps), and at the default tolerances (the same compiled
+    flight with ``tol_factor``) on the ground to rounding and within 1e-6 s of it."""
+    import optimistix as optx
+
+    case, throws, batch = _landing_throws()
     tight = jb.fly(case.model, batch, 2.0, rtol=1e-10, atol=1e-10)
     default = jb.fly(case.model, batch, 2.0, rtol=1e-10, atol=1e-10, tol_factor=1e4)  # the defaults, 1e-6
     for f in (tight, default):

@@ -86,6 +86,7 @@ def test_fast_catch_design_improves_the_catch_time_and_keeps_returning(fast):
     assert float(jnp.degrees(fast.case.model.boomerang.pitch[0])) == pytest.approx(fast.values["pitch"])
 
 
+@pytest.mark.slow  # 7 Jacobians of body flights at rtol 1e-8: 100-170 s
 def test_metric_jacobian_matches_central_differences(case):
     """Forward-mode d(catch time, catch point, range)/ds against central differences in s.
 

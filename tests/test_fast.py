@@ -100,6 +100,7 @@ def test_lane_refill_is_exact():
         np.testing.assert_array_equal(np.asarray(o.n_steps), np.asarray(outs[0].n_steps))
 
 
+@pytest.mark.slow  # 3 compilations of differentiated flights: 40-65 s
 def test_grouped_lanes_refill_like_one_wide_block():
     """Regression (2026-12-20): the refill writes finished lanes one by one, and a group of
     internally differentiated lanes (the flight and its 3 perturbed copies) keeps the engine's

@@ -53,6 +53,7 @@ def test_ind_matches_the_jvp_through_the_loop(jac_ad, derivatives, tol):
     assert np.all(np.max(np.abs(jac_ad), axis=(0, 1)) > 0)  # every column is non-trivial
 
 
+@pytest.mark.slow  # 3 Jacobians, one at rtol 1e-11: 35-45 s
 def test_controlled_tangents_follow_the_tolerance(jac_ad):
     """``control_tangents=True``: the controller watches the perturbed lanes' tangents too, so
     at a loose rtol (1e-3) the derivative is as good as the flight's tolerance allows.
@@ -136,6 +137,7 @@ def test_model_array_tangents_take_the_jvp_through_the_loop():
     assert np.max(np.abs(np.asarray(d_ad))) > 0
 
 
+@pytest.mark.slow  # 2 compilations of a 300-tau Jacobian: 35-50 s
 def test_vmap_of_jacfwd_over_flights():
     """A vmap over flights around jacfwd (each flight its own group) equals jacfwd per flight."""
     zs = jnp.stack([Z0, Z0 * jnp.array([1.1, 0.9, 1.05, 1.0])])
@@ -146,6 +148,7 @@ def test_vmap_of_jacfwd_over_flights():
         assert np.all(_col_err(batched[i], one) < 1e-9)
 
 
+@pytest.mark.slow  # a body flight's ind and ad Jacobians: 50-75 s
 def test_body_release_derivatives_reach_the_landing_point_and_ended_saves_have_none():
     """The full body (fly): d(landing point, landing time, saves)/d(release speed, spin), ind
     against ad; the saves after the landing (inf) get zero tangents, not NaN.
