@@ -3,8 +3,8 @@
     python tools/find_robust.py CASE.toml --minutes 40 --out result.json
 
 :mod:`find_throws` moves only the throw; here the geometry moves too (pitch, twist, coning,
-chord, aerodynamic-centre offset, blade length, mass, tip weights, and the folding angle of a
-two-blade V), inside the preset bounds of issue 12 (70-130 g, C/(m R^2) = 0.30-0.45, disc radius
+chord, aerodynamic-centre offset, blade length, mass, tip weights, the folding angle of a
+two-blade V, and the blades' sweep), inside the preset bounds of issue 12 (70-130 g, C/(m R^2) = 0.30-0.45, disc radius
 R = 0.25-0.35 m with 1% slack: R is the outermost Gauss point's). Each candidate is scored on
 its 27 neighbours (speed +-2 m/s, spin +-1 rev/s, layover +-5 degrees,
 :func:`find_throws.neighbours`), flown in one call of :func:`jaxboom.fly` (``--n-elements``
@@ -58,6 +58,7 @@ GEOMETRY = dict(
     mass=(0.005, 0.070, 0.130),
     tip_mass=(0.002, 0.0, 0.02),
     folding_angle=(5.0, 80.0, 150.0),
+    sweep=(2.0, -25.0, 25.0),
 )
 
 
