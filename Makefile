@@ -25,7 +25,8 @@ $(LOW_STAMP): pyproject.toml constraints-lowest.txt
 demo: $(STAMP)
 	$(VENV)/bin/jaxboom paper --out out
 
-## test: the suite without the slow tail (17-25 minutes on 2 cores, measured), 2 workers
+## test: the suite without the slow tail (19-25 minutes on 2 cores from a clean clone, 11 rerun with
+## JAX's compilation cache in .pytest_cache/jax: measured), 2 workers
 test: $(STAMP)
 	$(PY) -m pytest -n 2 --dist loadfile --durations=20 -m "not slow"
 

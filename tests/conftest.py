@@ -1,9 +1,24 @@
-"""Shared test configuration: float64 everywhere, shared reference flights, docstring examples."""
+"""Shared test configuration: float64 everywhere, JAX's persistent compilation cache, shared
+reference flights, docstring examples."""
+
+import os
+from pathlib import Path
 
 import jax
 import pytest
 
 jax.config.update("jax_enable_x64", True)
+
+# JAX's persistent compilation cache, shared by the xdist workers and by later runs (``make
+# test`` then ``make test-slow``, as CI runs them). Each module frees its compilations when it
+# ends (below), and many modules fly the same programs (the paper's flight, a preset's): they
+# load them from disk instead of compiling them again. A cached executable is the one XLA
+# would compile, so no result changes; ``jax.log_compiles`` still reports every jit cache miss,
+# which the no-recompilation tests watch. JAXBOOM_TEST_JAX_CACHE="" turns it off, another
+# value moves it. Test configuration only: the library itself configures nothing at import.
+_CACHE = os.environ.get("JAXBOOM_TEST_JAX_CACHE", str(Path(__file__).resolve().parent.parent / ".pytest_cache" / "jax"))
+if _CACHE:
+    jax.config.update("jax_compilation_cache_dir", _CACHE)
 
 import jaxboom as jb  # noqa: E402
 
