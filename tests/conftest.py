@@ -10,12 +10,14 @@ import pytest
 jax.config.update("jax_enable_x64", True)
 
 # JAX's persistent compilation cache, shared by the xdist workers and by later runs (``make
-# test`` then ``make test-slow``, as CI runs them). Each module frees its compilations when it
-# ends (below), and many modules fly the same programs (the paper's flight, a preset's): they
-# load them from disk instead of compiling them again. A cached executable is the one XLA
-# would compile, so no result changes; ``jax.log_compiles`` still reports every jit cache miss,
-# which the no-recompilation tests watch. JAXBOOM_TEST_JAX_CACHE="" turns it off, another
-# value moves it. Test configuration only: the library itself configures nothing at import.
+# test`` then ``make test-slow``, as CI runs them): a rerun loads the programs from disk
+# instead of compiling them again (measured: ``make test`` 19:19 from an empty cache, 10:34
+# with it filled; within one run from empty the gain is small, few programs repeat across
+# modules). A cached executable is the one XLA would compile, so no result changes;
+# ``jax.log_compiles`` still reports every jit cache miss, which the no-recompilation tests
+# watch. A run from empty fills about 40 MB (``make clean`` removes it).
+# JAXBOOM_TEST_JAX_CACHE="" turns it off, another value moves it. Test configuration only: the
+# library itself configures nothing at import.
 _CACHE = os.environ.get("JAXBOOM_TEST_JAX_CACHE", str(Path(__file__).resolve().parent.parent / ".pytest_cache" / "jax"))
 if _CACHE:
     jax.config.update("jax_compilation_cache_dir", _CACHE)
