@@ -9,6 +9,8 @@ accumulates the metrics during the flight; ``--engine diffrax`` runs the referen
 201 saved samples per flight. Each configuration runs in a fresh subprocess, so the peak
 resident memory (ru_maxrss) is that run's own, compile included, and so is the wall time.
 ``--preset-n N`` adds the real-throw sweep of ``examples/sweep_tri_long.toml`` with N throws.
+``--float32`` also runs each size with ``x64 = false`` (same tolerances) and compares its table
+with the float64 one: final positions, closest returns, statuses and step counts.
 """
 
 import argparse
@@ -26,33 +28,38 @@ jax.config.update("jax_enable_x64", True)
 import jaxboom as jb
 n, chunk, out, devices = int(sys.argv[1]), int(sys.argv[2]), sys.argv[3], int(sys.argv[4])
 engine, rtol, atol, preset = sys.argv[5], float(sys.argv[6]), float(sys.argv[7]), sys.argv[8]
+x64, save = bool(int(sys.argv[9])), sys.argv[10]
 fields = ["chi", "J", "k", "e", "mu", "beta", "eps", "cx0", "cx1", "cy1"]
 base = jb.Params.paper()
 if preset == "none":
     spec = {"n": n, "seed": 0, "t1": 1000.0, "rtol": rtol, "atol": atol, "n_save": 201, "chunk_size": chunk,
-            "engine": engine,
+            "engine": engine, "x64": x64,
             "params": {f: {"dist": "normal", "mean": float(getattr(base, f)), "rel_std": 0.05} for f in fields}}
 else:
-    spec = jb.load_spec(preset) | {"n": n, "chunk_size": chunk, "engine": engine}
+    spec = jb.load_spec(preset) | {"n": n, "chunk_size": chunk, "engine": engine, "x64": x64}
 t = time.perf_counter()
 table = jb.sweep(spec, out, devices=devices, progress=False)
 wall = time.perf_counter() - t
 status = [int((table["status"] == c).sum()) for c in range(5)]
 row = {"n": n, "chunk": chunk, "devices": devices, "n_devices_visible": len(jax.devices()), "wall_s": wall,
        "throws_per_s": n / wall, "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
-       "status": status, "engine": engine, "rtol": spec["rtol"] if "rtol" in spec else None, "preset": preset}
+       "status": status, "engine": engine, "rtol": spec["rtol"] if "rtol" in spec else None, "preset": preset,
+       "x64": x64}
+if save:
+    import numpy as np
+    np.savez(save, **{k: np.asarray(v) for k, v in table.items()})
 if "returned" in table:
     row["returned"] = int(table["returned"].sum())
 print(json.dumps(row))
 """
 
 
-def run(n, chunk, devices, visible, engine="fused", rtol=3e-5, atol=3e-8, preset="none"):
+def run(n, chunk, devices, visible, engine="fused", rtol=3e-5, atol=3e-8, preset="none", x64=True, save=""):
     env = dict(os.environ)
     if visible > 1:
         env["XLA_FLAGS"] = f"--xla_force_host_platform_device_count={visible}"
     with tempfile.TemporaryDirectory() as d:
-        args = [str(n), str(chunk), d, str(devices), engine, str(rtol), str(atol), preset]
+        args = [str(n), str(chunk), d, str(devices), engine, str(rtol), str(atol), preset, str(int(x64)), save]
         out = subprocess.run(
             [sys.executable, "-c", CHILD, *args],
             env=env,
@@ -65,6 +72,26 @@ def run(n, chunk, devices, visible, engine="fused", rtol=3e-5, atol=3e-8, preset
     return row
 
 
+def compare(f64: str, f32: str) -> dict:
+    """The float32 table against the float64 one (the same throws): what float32 costs."""
+    import numpy as np
+
+    a, b = np.load(f64), np.load(f32)
+    pos = ["X1_final", "Y1_final", "Z1_final"]
+    r = np.sqrt(sum(a[k] ** 2 for k in pos))
+    rel = np.sqrt(sum((a[k] - b[k]) ** 2 for k in pos)) / r
+    cd = np.abs(a["closest_distance"] - b["closest_distance"]) / a["closest_distance"]
+    return {
+        "final_position_rel_max": float(rel.max()),
+        "final_position_rel_median": float(np.median(rel)),
+        "closest_distance_rel_max": float(cd.max()),
+        "status_differs": int((a["status"] != b["status"]).sum()),
+        "returned_differs": int((a["returned"] != b["returned"]).sum()),
+        "steps_mean_f64": float(a["n_steps"].mean()),
+        "steps_mean_f32": float(b["n_steps"].mean()),
+    }
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--sizes", type=int, nargs="+", default=[20_000, 100_000])
@@ -74,10 +101,19 @@ def main():
     ap.add_argument("--rtol", type=float, default=3e-5)
     ap.add_argument("--atol", type=float, default=3e-8)
     ap.add_argument("--preset-n", type=int, default=1000, help="throws of the tri_long preset sweep (0: skip)")
+    ap.add_argument("--float32", action="store_true", help="also run each size in float32 and compare")
     ap.add_argument("--out", default="benchmarks/results")
     args = ap.parse_args()
     tol = dict(engine=args.engine, rtol=args.rtol, atol=args.atol)
-    rows = {"throughput": [run(n, args.chunk, 2, 2, **tol) for n in args.sizes], "sharding": []}
+    rows = {"throughput": [], "sharding": []}
+    with tempfile.TemporaryDirectory() as tables:
+        for n in args.sizes:
+            f64 = os.path.join(tables, f"f64_{n}.npz") if args.float32 else ""
+            rows["throughput"].append(run(n, args.chunk, 2, 2, **tol, save=f64))
+            if args.float32:
+                f32 = os.path.join(tables, f"f32_{n}.npz")
+                rows["throughput"].append(run(n, args.chunk, 2, 2, **tol, x64=False, save=f32))
+                rows["throughput"][-1]["against_float64"] = compare(f64, f32)
     if args.preset_n:
         spec = str(pathlib.Path(__file__).resolve().parents[1] / "examples" / "sweep_tri_long.toml")
         rows["preset"] = run(args.preset_n, 4096, 2, 2, engine=args.engine, preset=spec)
@@ -97,9 +133,19 @@ def main():
     out.mkdir(parents=True, exist_ok=True)
     (out / "sweep.json").write_text(json.dumps(rows, indent=1))
     print(f"\nengine {args.engine}, rtol {args.rtol:g}, atol {args.atol:g}, 2 devices, end to end (compile included)")
-    print("\n| throws | wall (s) | throws/s | peak RSS (MB) |\n|---:|---:|---:|---:|")
+    print("\n| throws | dtype | wall (s) | throws/s | peak RSS (MB) |\n|---:|---|---:|---:|---:|")
     for r in rows["throughput"]:
-        print(f"| {r['n']} | {r['wall_s']:.1f} | {r['throws_per_s']:.0f} | {r['peak_rss_mb']:.0f} |")
+        dt = "float64" if r["x64"] else "float32"
+        print(f"| {r['n']} | {dt} | {r['wall_s']:.1f} | {r['throws_per_s']:.0f} | {r['peak_rss_mb']:.0f} |")
+    for r in rows["throughput"]:
+        if "against_float64" in r:
+            c = r["against_float64"]
+            print(
+                f"\nfloat32 against float64, {r['n']} throws: final position max {c['final_position_rel_max']:.1e}"
+                f" relative (median {c['final_position_rel_median']:.1e}), closest return max"
+                f" {c['closest_distance_rel_max']:.1e}; statuses differing {c['status_differs']}, returned differing"
+                f" {c['returned_differs']}; steps {c['steps_mean_f64']:.1f} / {c['steps_mean_f32']:.1f}"
+            )
     if "preset" in rows:
         r = rows["preset"]
         print(

@@ -39,6 +39,21 @@ def test_fused_paper_flight_in_float32():
     assert _rel(r32.final.position, r64.final.position) < 2e-5
 
 
+def test_fused_float32_sums_are_compensated():
+    """Regression: the fused loop rounded each lane's state and time to float32 on every step,
+    and over ~580 steps that cost more than the tolerance. At the sweep's settings (KenCarp4
+    3e-5 / 3e-8, tau 1000), 256 flights with every parameter +-5%, float32 against float64 at
+    the same settings: max 1.8e-6 and median 6.6e-7 relative before, 3.6e-7 and 8.4e-8 with the
+    compensated sums (measured)."""
+    rng = np.random.default_rng(0)
+    p = jb.Params(**{f: float(getattr(P, f)) * (1 + 0.05 * rng.standard_normal(256)) for f in jb.Params.fields()})
+    r64, r32 = _both(lambda: jb.simulate_fast(p, S, 1000.0, rtol=3e-5, atol=3e-8))
+    assert r32.final.position.dtype == jnp.float32
+    np.testing.assert_array_equal(np.asarray(r32.status), np.asarray(r64.status))
+    e = _rel(r32.final.position, r64.final.position)
+    assert np.max(e) < 1e-6 and np.median(e) < 3e-7, (np.max(e), np.median(e))
+
+
 def test_diffrax_paper_flight_in_float32():
     r64, r32 = _both(lambda: jb.simulate(P, S, 1000.0))
     assert r32.final.position.dtype == jnp.float32

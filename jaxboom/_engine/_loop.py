@@ -20,6 +20,15 @@ Per accepted step [t, t + h], for each lane:
   the derivative of the landing point); u < u_min gives STALLED; a non-finite trial step is
   retried with a quarter step and, after 16 such, FAILED; the step limit gives MAX_STEPS.
 
+**Compensated summation in float32.** Each lane's state and time are sums of a few hundred to
+a few thousand increments; rounding each sum to float32 (half an ulp, 3e-8 relative, per step)
+adds up to errors past the tolerance's. In float32 the loop carries the low part of each sum
+(Kahan; Hairer, Lubich & Wanner 2006, sec. VIII.5): ``Y1 = Ya + (dY + cY)``, ``cY1 = (dY + cY)
+- (Y1 - Ya)``, and likewise for t, whose low part also enters the time left to the next
+target. On the sweep's 100,000 flights (KenCarp4 3e-5 / 3e-8, tau 1000) the final positions
+in float32 move from float64's by at most 2.9e-6 relative without it, 5.8e-7 with it
+(``BENCHMARKS.md``). In float64 the rounding is far below any tolerance and nothing is carried.
+
 Step sizes are under ``stop_gradient``: forward-mode derivatives are those of the numerical
 flight with its accepted steps held fixed.
 """
@@ -66,27 +75,33 @@ class Config(NamedTuple):
     control_tangents: bool = False
 
 
-def _combine(Ya, h, coefs, ks):
-    """Ya + h sum_j coefs[j] ks[j] (zero coefficients skipped; one fused kernel)."""
+def _increment(h, coefs, ks):
+    """h sum_j coefs[j] ks[j] (zero coefficients skipped), or None when every one is zero."""
     acc = None
     for c, k in zip(coefs, ks, strict=False):
         if c != 0.0:
             acc = c * k if acc is None else acc + c * k
-    return Ya if acc is None else Ya + h * acc
+    return None if acc is None else h * acc
+
+
+def _combine(Ya, h, coefs, ks):
+    """Ya + h sum_j coefs[j] ks[j] (zero coefficients skipped; one fused kernel)."""
+    d = _increment(h, coefs, ks)
+    return Ya if d is None else Ya + d
 
 
 def _step_explicit(tab: Explicit, f, Ya, t, h):
     ks = [f(Ya, t)]
-    z = Ya
+    dz = jnp.zeros_like(Ya)
     for row, c in zip(tab.a, tab.c, strict=True):
-        z = _combine(Ya, h, row, ks)
-        ks.append(f(z, t + c * h))
+        dz = _increment(h, row, ks)
+        ks.append(f(Ya + dz, t + c * h))
     if tab.fsal:  # the last stage is evaluated at y1 (its row is b): f(y1) comes free
-        y1, f1 = z, ks[-1]
+        dy, f1 = dz, ks[-1]
     else:
-        y1, f1 = _combine(Ya, h, tab.b, ks), None
+        dy, f1 = _increment(h, tab.b, ks), None
     err = _combine(jnp.zeros_like(Ya), h, tab.e, ks)
-    return y1, err, ks[0], f1
+    return Ya + dy, err, ks[0], f1, dy
 
 
 def _step_explicit_rolled(tab: Explicit, f, Ya, t, h, F, fresh):
@@ -131,11 +146,11 @@ def _step_explicit_rolled(tab: Explicit, f, Ya, t, h, F, fresh):
     ks = jax.lax.fori_loop(first, s, stage, ks)
     k0 = ks[0]
     if tab.fsal:  # the last row of a is b: y1 is the last stage's point and f(y1) its slope
-        y1, f1 = Ya + h * weighted(A[s - 1], ks), ks[s - 1]
+        dy, f1 = h * weighted(A[s - 1], ks), ks[s - 1]
     else:
-        y1, f1 = Ya + h * weighted(jnp.asarray(tab.b + (0.0,) * (s - len(tab.b)), Ya.dtype), ks), None
+        dy, f1 = h * weighted(jnp.asarray(tab.b + (0.0,) * (s - len(tab.b)), Ya.dtype), ks), None
     err = h * weighted(jnp.asarray(tab.e, Ya.dtype), ks)
-    return y1, err, k0, f1
+    return Ya + dy, err, k0, f1, dy
 
 
 def _rotate_solve(Ya, a):
@@ -170,14 +185,15 @@ def _step_additive(tab: Additive, f, Ya, t, h, J):
         z = _rotate_solve(z.at[W1].set(w1).at[W2].set(w2), a)
         fs.append(f(z, t + c * h))
         gyro.append((-Om * z[W2], Om * z[W1]))
-    y1 = _combine(Ya, h, tab.b, fs)
+    dy = _increment(h, tab.b, fs)
     err = _rotate_solve(_combine(jnp.zeros_like(Ya), h, tab.e, fs), a)
-    return y1, err, f0, None
+    return Ya + dy, err, f0, None, dy
 
 
 def _stepper(method, rolled: bool = False):
-    """``(step(f, Ya, t, h, J, F, fresh) -> (y1, err, f0, f1), order)``; ``F``/``fresh``: the
-    carried f(Ya) of the rolled explicit form (ignored by the others)."""
+    """``(step(f, Ya, t, h, J, F, fresh) -> (y1, err, f0, f1, dy), order)``; ``F``/``fresh``: the
+    carried f(Ya) of the rolled explicit form (ignored by the others). ``dy`` is the increment,
+    ``y1 = Ya + dy``: the loop's compensated summation needs it before it is rounded into y1."""
     tab = TABLEAUS[method]
     if isinstance(tab, Explicit):
         if rolled:
@@ -352,6 +368,8 @@ def solve_block(f, J_of, Pall, Y0all, settings, ts_all, t0, t1, cfg: Config):
         return jnp.repeat(a.reshape(a.shape[0], -1, g)[:, :, 0], g, axis=1)
 
     dtype = Y0all.dtype
+    # compensated summation of the state and time in float32 (module docstring)
+    compensate = jnp.finfo(dtype).eps > 1e-10
     n_save = cfg.n_save
     zf = jnp.zeros(lanes, dtype)
     zi = jnp.zeros(lanes, jnp.int32)
@@ -388,6 +406,9 @@ def solve_block(f, J_of, Pall, Y0all, settings, ts_all, t0, t1, cfg: Config):
         carry["j"] = zi
     if control:
         carry["dl"] = settings[2, :lanes]
+    if compensate:
+        carry["cY"] = jnp.zeros_like(carry["Y"])
+        carry["ct"] = zf
     if fsal:  # f at each lane's point, valid where "fresh" (first same as last)
         carry["F"] = jnp.zeros_like(carry["Y"])
         carry["fresh"] = jnp.zeros(lanes, bool)
@@ -410,13 +431,19 @@ def solve_block(f, J_of, Pall, Y0all, settings, ts_all, t0, t1, cfg: Config):
         clip_saves = bool(n_save) and cfg.save == "clip"
         t_target = jnp.minimum(t1, next_save_time(c["idx"], c["j"])) if clip_saves else t1 + zf
         h_prop = c["h"]
-        hit = h_prop >= t_target - t
-        h = jnp.where(hit, t_target - t, h_prop)
+        # the time left: t + ct is the lane's time, ct the low part of its compensated sum
+        left = (t_target - t) - c["ct"] if compensate else t_target - t
+        hit = h_prop >= left
+        h = jnp.where(hit, left, h_prop)
         if fsal:  # idle lanes (no flight left) do not force a fresh evaluation
             F_in, fresh_in = c["F"], c["fresh"] | ~active
         else:
             F_in = fresh_in = None
-        Y1, err, f0, f1 = step(fl, Ya, t, h, None if J_of is None else J_of(P), F_in, fresh_in)
+        Y1, err, f0, f1, dY = step(fl, Ya, t, h, None if J_of is None else J_of(P), F_in, fresh_in)
+        if compensate:  # Kahan: the low part of each accepted increment carries to the next
+            dY = dY + c["cY"]
+            Y1 = Ya + dY
+            cY1 = dY - (Y1 - Ya)
         f_ends = (f0, f1)  # before the save block below reuses the name f1
         kt = c["k"]  # this lane's tolerance factor
         sc = atol * kt + rtol * kt * jnp.maximum(jnp.abs(Ya[rows]), jnp.abs(Y1[rows]))
@@ -447,7 +474,13 @@ def solve_block(f, J_of, Pall, Y0all, settings, ts_all, t0, t1, cfg: Config):
         h_new = jnp.where(accept, h_new, jnp.minimum(h_new, h_s))
         if clip_saves:  # a step shortened to land on a save time does not shrink the next one
             h_new = jnp.where(accept & hit & (t_target < t1), jnp.maximum(h_new, jax.lax.stop_gradient(h_prop)), h_new)
-        t_new = jnp.where(hit, t_target, t + h)
+        if compensate:
+            dt = h + c["ct"]
+            t_sum = t + dt
+            t_new = jnp.where(hit, t_target, t_sum)
+            ct1 = jnp.where(hit, 0.0, dt - (t_sum - t))
+        else:
+            t_new = jnp.where(hit, t_target, t + h)
         o = dict(c["out"])
         new = dict(c)
         if n_save:
@@ -496,6 +529,9 @@ def solve_block(f, J_of, Pall, Y0all, settings, ts_all, t0, t1, cfg: Config):
         finished = active & (done | landed | stalled | failed | maxed)
         # the lanes fly on; the finished ones are written out and refilled one by one below
         new.update(t=t, h=h_new, Y=Ya, n_try=n_try, n_acc=n_acc, n_bad=n_bad)
+        if compensate:
+            new["cY"] = jnp.where(accept, cY1, c["cY"])
+            new["ct"] = jnp.where(accept, ct1, c["ct"])
         if n_save:
             new["j"] = j
         if fsal:  # f(y1) of an accepted step is f at the new point
@@ -536,6 +572,9 @@ def solve_block(f, J_of, Pall, Y0all, settings, ts_all, t0, t1, cfg: Config):
             if control:
                 nl["dl"] = nl["dl"].at[i].set(settings[2, g])
             nl["Y"] = nl["Y"].at[:, i].set(y0)
+            if compensate:
+                nl["cY"] = nl["cY"].at[:, i].set(0.0)
+                nl["ct"] = nl["ct"].at[i].set(0.0)
             nl["P"] = nl["P"].at[:, i].set(Pall[:, g])
             for key in ("n_try", "n_acc", "n_bad") + (("j",) if n_save else ()):
                 nl[key] = nl[key].at[i].set(0)
@@ -550,6 +589,7 @@ def solve_block(f, J_of, Pall, Y0all, settings, ts_all, t0, t1, cfg: Config):
         keys = ["idx", "next", "t", "h", "k", "Y", "P", "n_try", "n_acc", "n_bad"]
         keys += (["dl"] if control else []) + (["j"] if n_save else []) + (["fresh"] if fsal else [])
         keys += ["m", "launch"] if cfg.metrics else []
+        keys += ["cY", "ct"] if compensate else []
         _, lane, o = jax.lax.while_loop(lambda s: jnp.any(s[0]), retire, (finished, {k: new[k] for k in keys}, o))
         new.update(lane, out=o)
         return new
