@@ -25,8 +25,9 @@ $(LOW_STAMP): pyproject.toml constraints-lowest.txt
 demo: $(STAMP)
 	$(VENV)/bin/jaxboom paper --out out
 
-## test: the suite without the slow tail (19-25 minutes on 2 cores from a clean clone, 11 rerun with
-## JAX's compilation cache in .pytest_cache/jax: measured), 2 workers
+## test: the suite without the slow tail, 2 workers (13 minutes on 2 cores from a clean clone, with
+## XLA's faster-compiling CPU emitters set by tests/conftest.py; 19-25 minutes on XLA's defaults;
+## reruns load compilations from JAX's cache in .pytest_cache/jax: measured)
 test: $(STAMP)
 	$(PY) -m pytest -n 2 --dist loadfile --durations=20 -m "not slow"
 
@@ -39,9 +40,9 @@ test-all: $(STAMP)
 	$(PY) -m pytest -n 2 --dist loadfile --durations=20
 
 ## test-lowest: the suite again on the lowest supported versions (jax 0.8.1, ...), 2 workers, without
-## the slow tail (the physics is the same; this run checks the versions)
+## the slow tail (the physics is the same; this run checks the versions), on XLA's default emitters
 test-lowest: $(LOW_STAMP)
-	$(LOW_VENV)/bin/python -m pytest -n 2 --dist loadfile --durations=10 -m "not slow"
+	JAXBOOM_TEST_XLA_DEFAULTS=1 $(LOW_VENV)/bin/python -m pytest -n 2 --dist loadfile --durations=10 -m "not slow"
 
 ## test-fast: the same as test (kept for old scripts)
 test-fast: test

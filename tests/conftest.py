@@ -1,21 +1,34 @@
-"""Shared test configuration: float64 everywhere, JAX's persistent compilation cache, shared
-reference flights, docstring examples."""
+"""Shared test configuration: float64 everywhere, XLA's faster-compiling CPU emitters, JAX's
+persistent compilation cache, shared reference flights, docstring examples."""
 
 import os
 from pathlib import Path
 
-import jax
-import pytest
+# XLA's legacy CPU emitters for the tests, set before JAX starts its backend: the suite is bound
+# by compilation (hundreds of distinct small solves), and these compile about 40% faster
+# (measured: test_engine and test_fast from cold, 2 workers, 224 -> 132 s) while running large
+# batches slower (BENCHMARKS.md, "The sweep's method and tolerance"), which the tests do not.
+# The numbers are IEEE either way; the code generation differs. JAXBOOM_TEST_XLA_DEFAULTS=1
+# keeps XLA's defaults (``make test-lowest`` does, so CI also runs the suite on the default
+# emitters); tests that start a subprocess with its own XLA_FLAGS get the defaults too.
+if not os.environ.get("JAXBOOM_TEST_XLA_DEFAULTS") and "xla_cpu_use_fusion_emitters" not in os.environ.get(
+    "XLA_FLAGS", ""
+):
+    os.environ["XLA_FLAGS"] = (os.environ.get("XLA_FLAGS", "") + " --xla_cpu_use_fusion_emitters=false").strip()
+
+import jax  # noqa: E402
+import pytest  # noqa: E402
 
 jax.config.update("jax_enable_x64", True)
 
 # JAX's persistent compilation cache, shared by the xdist workers and by later runs (``make
 # test`` then ``make test-slow``, as CI runs them): a rerun loads the programs from disk
-# instead of compiling them again (measured: ``make test`` 19:19 from an empty cache, 10:34
-# with it filled; within one run from empty the gain is small, few programs repeat across
-# modules). A cached executable is the one XLA would compile, so no result changes;
-# ``jax.log_compiles`` still reports every jit cache miss, which the no-recompilation tests
-# watch. A run from empty fills about 40 MB (``make clean`` removes it).
+# instead of compiling them again (measured on XLA's default emitters: ``make test`` 19:19 from
+# an empty cache, 10:34 with it filled; on the emitters above, 12:43 from empty; within one run
+# from empty the gain is small, few programs repeat across modules). A cached executable is
+# the one XLA would compile, so no result changes; ``jax.log_compiles`` still reports every
+# jit cache miss, which the no-recompilation tests watch. A run from empty fills about 40 MB
+# (``make clean`` removes it).
 # JAXBOOM_TEST_JAX_CACHE="" turns it off, another value moves it. Test configuration only: the
 # library itself configures nothing at import.
 _CACHE = os.environ.get("JAXBOOM_TEST_JAX_CACHE", str(Path(__file__).resolve().parent.parent / ".pytest_cache" / "jax"))

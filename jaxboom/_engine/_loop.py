@@ -92,10 +92,9 @@ def _combine(Ya, h, coefs, ks):
 
 def _step_explicit(tab: Explicit, f, Ya, t, h):
     ks = [f(Ya, t)]
-    dz = jnp.zeros_like(Ya)
     for row, c in zip(tab.a, tab.c, strict=True):
         dz = _increment(h, row, ks)
-        ks.append(f(Ya + dz, t + c * h))
+        ks.append(f(Ya if dz is None else Ya + dz, t + c * h))
     if tab.fsal:  # the last stage is evaluated at y1 (its row is b): f(y1) comes free
         dy, f1 = dz, ks[-1]
     else:
