@@ -31,13 +31,14 @@ demo: $(STAMP)
 test: $(STAMP)
 	$(PY) -m pytest -n 2 --dist loadfile --durations=20 -m "not slow"
 
-## test-slow: the slow tail only (long flights, diffrax references, whole jobs), 2 workers
+## test-slow: the slow tail only (long flights, diffrax references, whole jobs), 2 workers, on XLA's
+## default emitters (tests/conftest.py)
 test-slow: $(STAMP)
-	$(PY) -m pytest -n 2 --dist loadfile --durations=20 -m slow
+	JAXBOOM_TEST_XLA_DEFAULTS=1 $(PY) -m pytest -n 2 --dist loadfile --durations=20 -m slow
 
-## test-all: everything (test + test-slow in one run)
+## test-all: everything (test + test-slow in one run), on XLA's default emitters
 test-all: $(STAMP)
-	$(PY) -m pytest -n 2 --dist loadfile --durations=20
+	JAXBOOM_TEST_XLA_DEFAULTS=1 $(PY) -m pytest -n 2 --dist loadfile --durations=20
 
 ## test-lowest: the suite again on the lowest supported versions (jax 0.8.1, ...), 2 workers, without
 ## the slow tail (the physics is the same; this run checks the versions), on XLA's default emitters

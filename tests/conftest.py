@@ -11,10 +11,14 @@ from pathlib import Path
 # The numbers are IEEE either way; the code generation differs. JAXBOOM_TEST_XLA_DEFAULTS=1
 # keeps XLA's defaults (``make test-lowest`` does, so CI also runs the suite on the default
 # emitters); tests that start a subprocess with its own XLA_FLAGS get the defaults too.
+# A test whose comparison needs XLA's own rounding at a given vector width (an ``"ind"`` group
+# against ``"ad"`` in the same lanes, where one borderline step that flips moves a derivative
+# by percents) is marked ``xla_defaults`` and skipped here; ``make test-slow`` runs on the defaults.
+_LEGACY = "--xla_cpu_use_fusion_emitters=false"
 if not os.environ.get("JAXBOOM_TEST_XLA_DEFAULTS") and "xla_cpu_use_fusion_emitters" not in os.environ.get(
     "XLA_FLAGS", ""
 ):
-    os.environ["XLA_FLAGS"] = (os.environ.get("XLA_FLAGS", "") + " --xla_cpu_use_fusion_emitters=false").strip()
+    os.environ["XLA_FLAGS"] = (os.environ.get("XLA_FLAGS", "") + " " + _LEGACY).strip()
 
 import jax  # noqa: E402
 import pytest  # noqa: E402
@@ -84,3 +88,11 @@ def _free_compilations_after_each_module():
 
     jax.clear_caches()
     gc.collect()
+
+
+def pytest_collection_modifyitems(config, items):
+    if _LEGACY in os.environ.get("XLA_FLAGS", "").split():
+        skip = pytest.mark.skip(reason="needs XLA's default CPU emitters: JAXBOOM_TEST_XLA_DEFAULTS=1 (make test-slow)")
+        for item in items:
+            if "xla_defaults" in item.keywords:
+                item.add_marker(skip)

@@ -149,6 +149,7 @@ def test_vmap_of_jacfwd_over_flights():
 
 
 @pytest.mark.slow  # a body flight's ind and ad Jacobians: 50-75 s
+@pytest.mark.xla_defaults  # on the legacy emitters a step flips: ind and ad then differ by 1.4-2.8%
 def test_body_release_derivatives_reach_the_landing_point_and_ended_saves_have_none():
     """The full body (fly): d(landing point, landing time, saves)/d(release speed, spin), ind
     against ad; the saves after the landing (inf) get zero tangents, not NaN.
