@@ -25,7 +25,7 @@ $(LOW_STAMP): pyproject.toml constraints-lowest.txt
 demo: $(STAMP)
 	$(VENV)/bin/jaxboom paper --out out
 
-## test: the suite without the slow tail, 2 workers (13 minutes on 2 cores from a clean clone, with
+## test: the suite without the slow tail, 2 workers (10-13 minutes on 2 cores from a clean clone, with
 ## XLA's faster-compiling CPU emitters set by tests/conftest.py; 19-25 minutes on XLA's defaults;
 ## reruns load compilations from JAX's cache in .pytest_cache/jax: measured)
 test: $(STAMP)
