@@ -9,8 +9,8 @@ from pathlib import Path
 # (measured: test_engine and test_fast from cold, 2 workers, 224 -> 132 s) while running large
 # batches slower (BENCHMARKS.md, "The sweep's method and tolerance"), which the tests do not.
 # The numbers are IEEE either way; the code generation differs. JAXBOOM_TEST_XLA_DEFAULTS=1
-# keeps XLA's defaults (``make test-lowest`` does, so CI also runs the suite on the default
-# emitters); tests that start a subprocess with its own XLA_FLAGS get the defaults too.
+# keeps XLA's defaults (``make test-slow``, ``test-all`` and ``test-lowest`` set it, so CI also
+# runs the suite on the default emitters); tests that start a subprocess with its own XLA_FLAGS get the defaults too.
 # A test whose comparison needs XLA's own rounding at a given vector width (an ``"ind"`` group
 # against ``"ad"`` in the same lanes, where one borderline step that flips moves a derivative
 # by percents) is marked ``xla_defaults`` and skipped here; ``make test-slow`` runs on the defaults.
