@@ -19,7 +19,9 @@ throw by :func:`find_throws.score` then scored on its neighbours; the best of th
 own boomerang and throw, if better) starts the local search on variables scaled by their step
 scales: a (1 + lambda) evolution strategy with the one-fifth success rule (step at least
 ``--sigma-min``), or with ``--method cma`` CMA-ES (:class:`CMA`, ``--lam`` candidates a
-generation, ranked by the fitness; it learns correlated directions). Gradient steps do not
+generation, ranked by the fitness; it learns correlated directions). ``--bound NAME=LO:HI``
+narrows a variable's bounds, to search another throw style (``layover=35:60``) or keep a tip
+weight (``tip_mass=0.006:0.02``); the preset bounds above still hold. Gradient steps do not
 work here (measured: docs/blade_element.md): the neighbours' catch points are rugged functions
 of the variables. The best candidate
 and its neighbours go to ``--out`` as JSON (geometry fields in the units of
@@ -67,6 +69,28 @@ def inertia_ratio(model) -> tuple[float, float]:
     b = model.boomerang
     r = float(np.sqrt(float(b.disc_area) / np.pi))
     return float(b.inertia[2, 2]) / (float(b.mass) * r * r), r
+
+
+def narrow(scales: dict, x: dict, bounds: list[str]) -> tuple[dict, dict]:
+    """Scales and start with the bounds ``bounds`` (``"NAME=LO:HI"`` strings) put in.
+
+    Each named variable keeps its step scale and gets the bounds [LO, HI], and its starting
+    value is clipped into them. Raises ``SystemExit`` (a command-line error) for an unknown
+    name, a malformed string, a non-number or LO >= HI.
+    """
+    scales, x = dict(scales), dict(x)
+    for b in bounds:
+        k, _, span = b.partition("=")
+        lo, _, hi = span.partition(":")
+        try:
+            lo, hi = float(lo), float(hi)
+        except ValueError:
+            lo = hi = float("nan")
+        if k not in scales or not lo < hi:
+            raise SystemExit(f"--bound {b!r}: want NAME=LO:HI with NAME one of {sorted(scales)} and LO < HI")
+        scales[k] = (scales[k][0], lo, hi)
+        x[k] = float(np.clip(x[k], lo, hi))
+    return scales, x
 
 
 def evaluate(build, base_throw, x: dict, fly_kw: dict) -> tuple[tuple, list[dict]] | None:
@@ -177,6 +201,13 @@ def main(argv=None) -> None:
     ap.add_argument("--throws", type=int, default=64, help="random throws per explored boomerang")
     ap.add_argument("--fix", default="", help="variables kept at the case's values, e.g. 'mass,folding_angle'")
     ap.add_argument("--start", default="", help="a result JSON of this script to go on from")
+    ap.add_argument(
+        "--bound",
+        action="append",
+        default=[],
+        metavar="NAME=LO:HI",
+        help="narrow a variable's bounds (repeatable), e.g. 'layover=35:60' to search another throw style",
+    )
     ap.add_argument("--n-elements", type=int, default=4)
     ap.add_argument("--inflow-iterations", type=int, default=2)
     ap.add_argument("--rtol", type=float, default=1e-5)
@@ -198,6 +229,7 @@ def main(argv=None) -> None:
     fixed = set(filter(None, a.fix.split(","))) | ({"folding_angle"} if n_blades != 2 else set())
     names = [k for k in (*THROW, *GEOMETRY) if k not in fixed]
     scales = {**THROW, **GEOMETRY}
+    scales, x = narrow(scales, x, a.bound)
     ts = np.linspace(0.0, case.t_max, int(case.t_max * 50) + 1)
     fly_kw = dict(t_max=case.t_max, ts=ts, rtol=a.rtol, atol=a.rtol, lanes=27, max_steps=20_000)
     rng = np.random.default_rng(a.seed)
@@ -211,7 +243,7 @@ def main(argv=None) -> None:
     )
     tried = 1
     for g in range(a.explore):
-        geo = {k: float(rng.uniform(lo, hi)) for k, (_, lo, hi) in GEOMETRY.items() if k in names}
+        geo = {k: float(rng.uniform(scales[k][1], scales[k][2])) for k in GEOMETRY if k in names}
         geo = {k: values[k] for k in GEOMETRY} | geo
         try:
             ratio, r = inertia_ratio(build(geo))
