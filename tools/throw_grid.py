@@ -176,7 +176,6 @@ def main(argv=None) -> None:
     )
     Path(a.out).write_text(json.dumps(res))
     if a.figure:
-        res["dist"] = np.where(np.isfinite(dist), dist, np.nan).tolist()
         plot(res, a.figure)
 
 
