@@ -82,3 +82,52 @@ def test_grid_throws_step_around_the_centre():
     assert {k: t[k][62] for k in c} == c  # the middle of the grid is the centre
     with pytest.raises(ValueError, match="odd"):
         throw_grid.grid_throws(c, dict(speed=1.0, spin=0.5, layover=2.5), 6)
+
+
+def test_per_blade_spreads_keep_the_mean():
+    geo = dict(pitch=1.0, twist=-2.0, blade_length=0.3, mass=0.1, pitch_split=2.0, length_split=0.04)
+    out = find_robust.per_blade(geo, 2)
+    np.testing.assert_allclose(out["pitch"], [0.0, 2.0])  # the two arms differ by the split
+    np.testing.assert_allclose(out["blade_length"], [0.28, 0.32])
+    assert out["twist"] == -2.0 and out["mass"] == 0.1  # no split: unchanged scalars
+    assert not any(k.endswith("_split") for k in out)
+    np.testing.assert_allclose(find_robust.per_blade(geo, 3)["pitch"], [0.0, 1.0, 2.0])
+    assert find_robust.per_blade(dict(pitch=1.0), 4) == dict(pitch=1.0)
+
+
+def test_kth_score_is_the_kth_smallest_clipped_score():
+    good = dict(catch_m=0.5, t_catch_s=6.0, far_m=18.0, catch_speed_mps=7.0, release_speed_mps=15.0)
+    ss = [good | dict(catch_m=1.0 + 0.1 * i) for i in range(27)]  # scores 0.0, 0.1, ..., 2.6
+    assert find_robust.kth_score(ss, 1) == 0.0
+    assert find_robust.kth_score(ss) == pytest.approx(1.9)  # the 20th: catch 2.9 m
+    ss[0] = good | dict(catch_m=float("nan"), closest_m=50.0)  # no catch: clipped at 10
+    assert find_robust.kth_score(ss, 27) == 10.0
+    with pytest.raises(ValueError, match="1 <= k"):
+        find_robust.kth_score(ss, 28)
+
+
+@pytest.mark.parametrize("bad", ["0.5", "0.5:0.3", "a:b", "0.3:0.3"])
+def test_span_rejects_bad_limits(bad):
+    with pytest.raises(SystemExit, match="LO:HI"):
+        find_robust.span(bad, "ratio")
+    assert find_robust.span("0.3:0.65", "ratio") == (0.3, 0.65)
+
+
+def test_within_checks_the_inertia_ratio_and_the_radius():
+    import jaxboom as jb
+
+    # a uniform four-blade cross: C / (m R^2) = 1/3 of the blades' thin rods, R = 0.3 m
+    m = jb.Boomerang.from_blades(n_blades=4, length=0.3, chord=0.04, mass=0.1)
+    ratio, r = find_robust.inertia_ratio(type("M", (), dict(boomerang=m))())
+    assert 0.30 < ratio < 0.36 and r == pytest.approx(0.3, rel=0.02)
+    model = type("M", (), dict(boomerang=m))()
+    assert find_robust.within(model)
+    assert not find_robust.within(model, dict(find_robust.LIMITS, ratio=(0.4, 0.6)))
+    assert not find_robust.within(model, dict(find_robust.LIMITS, radius=(0.15, 0.25)))
+
+
+def test_counts_read_either_fitness_order():
+    assert find_robust.counts((-1.5, 18, 19)) == (18, 19, 1.5)  # rank "kth"
+    assert find_robust.counts((18, 19, -1.5)) == (18, 19, 1.5)  # rank "count"
+    assert find_robust.describe((18, 19, -1.5)) == "18/27 back, 19 within 2 m, 20th score 1.50"
+    assert (-1.4, 17, 17) > (-1.5, 18, 18) and (18, 18, -1.5) > (17, 17, -1.4)  # what each ranks first

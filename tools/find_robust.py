@@ -9,9 +9,15 @@ R = 0.25-0.35 m with 1% slack: R is the outermost Gauss point's). Each candidate
 its 27 neighbours (speed +-2 m/s, spin +-1 rev/s, layover +-5 degrees,
 :func:`find_throws.neighbours`), flown in one call of :func:`jaxboom.fly` (``--n-elements``
 Gauss points, ``--inflow-iterations``, Dopri5 at ``--rtol``: coarse by default, about 3 s per
-candidate; check the result at the case file's quadrature). Fitness: neighbours meeting every
-target (:func:`find_throws.comes_back`), then those within 2 m, then the mean clipped
-:func:`find_throws.score`.
+candidate; the peaks are sharp, so a coarse count does not carry over: search at the case
+file's quadrature, ``--n-elements 8 --inflow-iterations 5 --rtol 1e-6``, about 8 s a
+candidate). Fitness (``--rank kth``, the default): the 20th best clipped
+:func:`find_throws.score` of the neighbours (:func:`kth_score`: how far the 20th is from coming
+back; 0 once 20 meet every target with the catch within 1 m), then the number meeting every
+target (:func:`find_throws.comes_back`), then those within 2 m; ``--rank count`` puts the two
+counts first.
+``--asymmetric`` lets the blades differ (:data:`SPLITS`, :func:`per_blade`): a V's two arms in
+pitch, twist and length, as the lifting and the dingle arm of a real two-blade boomerang do.
 
 Two stages. ``--explore`` boomerangs drawn uniformly within the bounds, each flown with
 ``--throws`` random throws in one call (:data:`find_throws.RANGES`, speed up to 32 m/s), the best
@@ -21,7 +27,9 @@ scales: a (1 + lambda) evolution strategy with the one-fifth success rule (step 
 ``--sigma-min``), or with ``--method cma`` CMA-ES (:class:`CMA`, ``--lam`` candidates a
 generation, ranked by the fitness; it learns correlated directions). ``--bound NAME=LO:HI``
 narrows a variable's bounds, to search another throw style (``layover=35:60``) or keep a tip
-weight (``tip_mass=0.006:0.02``); the preset bounds above still hold. Gradient steps do not
+weight (``tip_mass=0.006:0.02``), or widen one (``mass=0.07:0.25``); ``--ratio`` and
+``--radius`` move the bounds on C/(m R^2) and R (:data:`LIMITS`), to measure what a robust
+boomerang would take outside the presets'. Gradient steps do not
 work here (measured: docs/blade_element.md): the neighbours' catch points are rugged functions
 of the variables. The best candidate
 and its neighbours go to ``--out`` as JSON (geometry fields in the units of
@@ -62,6 +70,45 @@ GEOMETRY = dict(
     folding_angle=(5.0, 80.0, 150.0),
     sweep=(2.0, -25.0, 25.0),
 )
+#: with ``--asymmetric``: blade-to-blade spreads (step, low, high) of pitch (deg), twist (deg) and
+#: length (m); blade k of N gets ``value + split * (k / (N - 1) - 1/2)`` (see :func:`per_blade`)
+SPLITS = dict(
+    pitch_split=(0.5, -4.0, 4.0),
+    twist_split=(1.0, -6.0, 6.0),
+    length_split=(0.01, -0.08, 0.08),
+)
+#: the fitness ranks candidates by the ``QUANTILE``-th best neighbour score (the target: 20 of 27)
+QUANTILE = 20
+#: the preset bounds of issue 12 on C / (m R^2) and on R (m, 1% slack); ``--ratio``, ``--radius``
+#: move them, to measure what a returning boomerang would take outside them
+LIMITS = dict(ratio=(0.30, 0.45), radius=(0.248, 0.352))
+
+
+def per_blade(geo: dict, n_blades: int) -> dict:
+    """Geometry ``geo`` with its ``*_split`` entries turned into per-blade arrays.
+
+    ``pitch_split`` s gives blade k of N the pitch ``pitch + s (k / (N - 1) - 1/2)``: a V's two
+    arms differ by s, the mean unchanged (``twist_split``, ``length_split`` alike). Without
+    splits ``geo`` is returned as it is.
+    """
+    out = {k: v for k, v in geo.items() if k not in SPLITS}
+    w = np.arange(n_blades) / max(n_blades - 1, 1) - 0.5
+    for k in SPLITS:
+        if k in geo:
+            base = k.removesuffix("_split").replace("length", "blade_length")
+            out[base] = float(out[base]) + float(geo[k]) * w
+    return out
+
+
+def kth_score(ss: list[dict], k: int = QUANTILE) -> float:
+    """The ``k``-th smallest :func:`find_throws.score` (clipped at 10) of the summaries ``ss``.
+
+    Zero once ``k`` of them meet every target with the catch within 1 m; the search's
+    continuous measure of how far a candidate is from ``k`` returning neighbours.
+    """
+    if not 1 <= k <= len(ss):
+        raise ValueError(f"k = {k}: want 1 <= k <= {len(ss)}")
+    return float(np.sort([min(score(s), 10.0) for s in ss])[k - 1])
 
 
 def inertia_ratio(model) -> tuple[float, float]:
@@ -69,6 +116,24 @@ def inertia_ratio(model) -> tuple[float, float]:
     b = model.boomerang
     r = float(np.sqrt(float(b.disc_area) / np.pi))
     return float(b.inertia[2, 2]) / (float(b.mass) * r * r), r
+
+
+def within(model, limits: dict = LIMITS) -> bool:
+    """Whether ``model``'s C / (m R^2) and R lie within ``limits`` (see :data:`LIMITS`)."""
+    ratio, r = inertia_ratio(model)
+    return bool(limits["ratio"][0] <= ratio <= limits["ratio"][1] and limits["radius"][0] <= r <= limits["radius"][1])
+
+
+def span(text: str, name: str) -> tuple[float, float]:
+    """``"LO:HI"`` as (LO, HI); ``SystemExit`` (a command-line error) unless LO < HI."""
+    lo, _, hi = text.partition(":")
+    try:
+        lo, hi = float(lo), float(hi)
+    except ValueError:
+        lo = hi = float("nan")
+    if not lo < hi:
+        raise SystemExit(f"--{name} {text!r}: want LO:HI with LO < HI")
+    return lo, hi
 
 
 def narrow(scales: dict, x: dict, bounds: list[str]) -> tuple[dict, dict]:
@@ -93,17 +158,22 @@ def narrow(scales: dict, x: dict, bounds: list[str]) -> tuple[dict, dict]:
     return scales, x
 
 
-def evaluate(build, base_throw, x: dict, fly_kw: dict) -> tuple[tuple, list[dict]] | None:
-    """Fitness tuple and neighbour summaries of candidate ``x``, or None outside the bounds."""
+def evaluate(
+    build, base_throw, x: dict, fly_kw: dict, n_blades: int = 2, limits: dict = LIMITS, rank: str = "kth"
+) -> tuple[tuple, list[dict]] | None:
+    """Fitness tuple and neighbour summaries of candidate ``x``, or None outside the bounds.
+
+    The tuple is (-:func:`kth_score`, returning, within 2 m) for ``rank="kth"``, and (returning,
+    within 2 m, -:func:`kth_score`) for ``rank="count"``; ``print``-ready either way through
+    :func:`counts`."""
     import jaxboom as jb
 
-    geo = {k: v for k, v in x.items() if k in GEOMETRY}
+    geo = {k: v for k, v in x.items() if k in GEOMETRY or k in SPLITS}
     try:
-        model = build(geo)
+        model = build(per_blade(geo, n_blades))
     except ValueError:  # e.g. tip weights heavier than the boomerang
         return None
-    ratio, r = inertia_ratio(model)
-    if not (0.30 <= ratio <= 0.45 and 0.248 <= r <= 0.352):
+    if not within(model, limits):
         return None
     centre = {k: v for k, v in x.items() if k in THROW}
     nb = neighbours(centre)
@@ -111,10 +181,24 @@ def evaluate(build, base_throw, x: dict, fly_kw: dict) -> tuple[tuple, list[dict
         return None
     f = jb.fly(model, base_throw.replace(**{k: jax.numpy.asarray(v) for k, v in nb.items()}), **fly_kw)
     ss = [jb.summarize(jax.tree_util.tree_map(lambda a, i=i: a[i], f)) for i in range(27)]
-    back = sum(comes_back(s) for s in ss)
-    near = sum(bool(np.isfinite(s["catch_m"]) and s["catch_m"] < 2.0) for s in ss)
-    mean = float(np.mean([min(score(s), 10.0) for s in ss]))
-    return (back, near, -mean), ss
+    back = int(sum(comes_back(s) for s in ss))
+    near = int(sum(bool(np.isfinite(s["catch_m"]) and s["catch_m"] < 2.0) for s in ss))
+    if rank not in ("kth", "count"):
+        raise ValueError(f"rank = {rank!r}: want 'kth' or 'count'")
+    return ((-kth_score(ss), back, near) if rank == "kth" else (back, near, -kth_score(ss))), ss
+
+
+def counts(fit: tuple) -> tuple[int, int, float]:
+    """(returning, within 2 m, 20th score) of a fitness tuple of :func:`evaluate`, either rank."""
+    if isinstance(fit[0], int):  # rank "count": the count first
+        return fit[0], fit[1], -fit[2]
+    return fit[1], fit[2], -fit[0]
+
+
+def describe(fit: tuple) -> str:
+    """A fitness tuple in words: "B/27 back, N within 2 m, 20th score Q"."""
+    back, near, q = counts(fit)
+    return f"{back}/27 back, {near} within 2 m, 20th score {q:.2f}"
 
 
 def best_throw(build, base_throw, geo: dict, n: int, rng, fly_kw: dict) -> dict | None:
@@ -140,7 +224,7 @@ class CMA:
     2016, default constants) on variables scaled by their step scales.
 
     Ranking only: :meth:`tell` takes the candidates best first, so the integer-valued fitness of
-    :func:`evaluate` (ties broken by the mean score) is all it needs. It learns the correlated
+    :func:`evaluate` (the 20th best score first) is all it needs. It learns the correlated
     directions (a faster throw wants less layover, say) that the isotropic (1 + lambda) steps
     cannot."""
 
@@ -201,12 +285,21 @@ def main(argv=None) -> None:
     ap.add_argument("--throws", type=int, default=64, help="random throws per explored boomerang")
     ap.add_argument("--fix", default="", help="variables kept at the case's values, e.g. 'mass,folding_angle'")
     ap.add_argument("--start", default="", help="a result JSON of this script to go on from")
+    ap.add_argument("--asymmetric", action="store_true", help="let the blades differ (pitch, twist, length)")
     ap.add_argument(
         "--bound",
         action="append",
         default=[],
         metavar="NAME=LO:HI",
         help="narrow a variable's bounds (repeatable), e.g. 'layover=35:60' to search another throw style",
+    )
+    ap.add_argument("--ratio", default="0.30:0.45", help="bounds on C / (m R^2) (the presets': 0.30:0.45)")
+    ap.add_argument("--radius", default="0.248:0.352", help="bounds on R, m (the presets': 0.25-0.35 with 1%% slack)")
+    ap.add_argument(
+        "--rank",
+        choices=("kth", "count"),
+        default="kth",
+        help="fitness: the 20th neighbour's score first, or the count",
     )
     ap.add_argument("--n-elements", type=int, default=4)
     ap.add_argument("--inflow-iterations", type=int, default=2)
@@ -223,44 +316,49 @@ def main(argv=None) -> None:
     n_blades = len(np.asarray(case.model.boomerang.azimuth))
     th = case.throw
     x = {k: float(getattr(th, k)) for k in THROW} | {k: values[k] for k in GEOMETRY}
+    if a.asymmetric:
+        x |= {k: 0.0 for k in SPLITS}
     if a.start:
         prev = json.loads(Path(a.start).read_text())
         x |= prev["throw"] | prev["geometry"]
     fixed = set(filter(None, a.fix.split(","))) | ({"folding_angle"} if n_blades != 2 else set())
-    names = [k for k in (*THROW, *GEOMETRY) if k not in fixed]
-    scales = {**THROW, **GEOMETRY}
+    splits = SPLITS if a.asymmetric else {}
+    names = [k for k in (*THROW, *GEOMETRY, *splits) if k not in fixed]
+    scales = {**THROW, **GEOMETRY, **splits}
     scales, x = narrow(scales, x, a.bound)
+    limits = dict(ratio=span(a.ratio, "ratio"), radius=span(a.radius, "radius"))
     ts = np.linspace(0.0, case.t_max, int(case.t_max * 50) + 1)
     fly_kw = dict(t_max=case.t_max, ts=ts, rtol=a.rtol, atol=a.rtol, lanes=27, max_steps=20_000)
     rng = np.random.default_rng(a.seed)
     t0 = time.time()
-    best = evaluate(build, th, x, fly_kw)
+    best = evaluate(build, th, x, fly_kw, n_blades, limits, a.rank)
     if best is None:
         raise SystemExit(f"{a.case}: the starting boomerang or throw is outside the bounds")
     fit, ss = best
     print(
-        f"start: {fit[0]}/27 back, {fit[1]} within 2 m, mean score {-fit[2]:.2f} ({time.time() - t0:.0f} s)", flush=True
+        f"start: {describe(fit)} ({time.time() - t0:.0f} s)",
+        flush=True,
     )
     tried = 1
     for g in range(a.explore):
         geo = {k: float(rng.uniform(scales[k][1], scales[k][2])) for k in GEOMETRY if k in names}
         geo = {k: values[k] for k in GEOMETRY} | geo
         try:
-            ratio, r = inertia_ratio(build(geo))
+            if not within(build(geo), limits):
+                continue
         except ValueError:
-            continue
-        if not (0.30 <= ratio <= 0.45 and 0.248 <= r <= 0.352):
             continue
         thr = best_throw(build, th, geo, a.throws, rng, fly_kw)
         if thr is None:
             continue
         y = geo | thr
-        res = evaluate(build, th, y, fly_kw)
+        res = evaluate(build, th, y, fly_kw, n_blades, limits, a.rank)
         tried += 1
         if res is not None and res[0] > fit:
             x, (fit, ss) = y, res
         print(
-            f"explore {g}: {res[0][:2] if res else None}; best {fit[0]}/27 back, {fit[1]} within 2 m"
+            f"explore {g}: {counts(res[0])[:2] if res else None}; best {counts(fit)[0]}/27 back,"
+            f" {counts(fit)[1]} within 2 m"
             f" ({time.time() - t0:.0f} s)",
             flush=True,
         )
@@ -277,9 +375,9 @@ def main(argv=None) -> None:
             for row in cand:
                 moved = zip(names, row, strict=True)
                 y = dict(x) | {k: float(np.clip(v * scales[k][0], scales[k][1], scales[k][2])) for k, v in moved}
-                res = evaluate(build, th, y, fly_kw)
+                res = evaluate(build, th, y, fly_kw, n_blades, limits, a.rank)
                 tried += 1
-                keys.append(res[0] if res is not None else (-1, -1, -np.inf))
+                keys.append(res[0] if res is not None else (-np.inf,) * 3)
                 if res is not None and res[0] > fit:
                     x, (fit, ss) = y, res
             order = sorted(range(len(cand)), key=lambda i: keys[i], reverse=True)
@@ -291,7 +389,7 @@ def main(argv=None) -> None:
                 for k in names:
                     s, lo, hi = scales[k]
                     y[k] = float(np.clip(x[k] + sigma * s * rng.normal(), lo, hi))
-                res = evaluate(build, th, y, fly_kw)
+                res = evaluate(build, th, y, fly_kw, n_blades, limits, a.rank)
                 tried += 1
                 if res is not None and res[0] >= fit:
                     wins += res[0] > fit
@@ -299,18 +397,19 @@ def main(argv=None) -> None:
             sigma *= np.exp(0.6 * (wins / a.lam - 0.2))  # one-fifth rule
             sigma = float(np.clip(sigma, a.sigma_min, 3.0))
         print(
-            f"gen {gen}: {fit[0]}/27 back, {fit[1]} within 2 m, mean score {-fit[2]:.2f}, sigma {sigma:.2f}"
-            f" ({tried} tried, {time.time() - t0:.0f} s)",
+            f"gen {gen}: {describe(fit)}, sigma {sigma:.2f} ({tried} tried, {time.time() - t0:.0f} s)",
             flush=True,
         )
         out = dict(
             case=str(a.case),
             settings=dict(n_elements=a.n_elements, inflow_iterations=a.inflow_iterations, rtol=a.rtol),
             throw={k: x[k] for k in THROW},
-            geometry={k: x[k] for k in GEOMETRY},
-            inertia_ratio=inertia_ratio(build({k: x[k] for k in GEOMETRY}))[0],
-            returning_neighbours=int(fit[0]),
-            within_2m=int(fit[1]),
+            geometry={k: x[k] for k in (*GEOMETRY, *splits)},
+            inertia_ratio=inertia_ratio(build(per_blade({k: x[k] for k in (*GEOMETRY, *splits)}, n_blades)))[0],
+            returning_neighbours=int(counts(fit)[0]),
+            within_2m=int(counts(fit)[1]),
+            kth_score=float(counts(fit)[2]),
+            rank=a.rank,
             centre=ss[13],
             seconds=round(time.time() - t0, 1),
             candidates=tried,
