@@ -124,13 +124,18 @@ def within(model, limits: dict = LIMITS) -> bool:
     return bool(limits["ratio"][0] <= ratio <= limits["ratio"][1] and limits["radius"][0] <= r <= limits["radius"][1])
 
 
-def span(text: str, name: str) -> tuple[float, float]:
-    """``"LO:HI"`` as (LO, HI); ``SystemExit`` (a command-line error) unless LO < HI."""
+def _pair(text: str) -> tuple[float, float]:
+    """``"LO:HI"`` as floats; (nan, nan) if either is not a number."""
     lo, _, hi = text.partition(":")
     try:
-        lo, hi = float(lo), float(hi)
+        return float(lo), float(hi)
     except ValueError:
-        lo = hi = float("nan")
+        return float("nan"), float("nan")
+
+
+def span(text: str, name: str) -> tuple[float, float]:
+    """``"LO:HI"`` as (LO, HI); ``SystemExit`` (a command-line error) unless LO < HI."""
+    lo, hi = _pair(text)
     if not lo < hi:
         raise SystemExit(f"--{name} {text!r}: want LO:HI with LO < HI")
     return lo, hi
@@ -145,12 +150,8 @@ def narrow(scales: dict, x: dict, bounds: list[str]) -> tuple[dict, dict]:
     """
     scales, x = dict(scales), dict(x)
     for b in bounds:
-        k, _, span = b.partition("=")
-        lo, _, hi = span.partition(":")
-        try:
-            lo, hi = float(lo), float(hi)
-        except ValueError:
-            lo = hi = float("nan")
+        k, _, text = b.partition("=")
+        lo, hi = _pair(text)
         if k not in scales or not lo < hi:
             raise SystemExit(f"--bound {b!r}: want NAME=LO:HI with NAME one of {sorted(scales)} and LO < HI")
         scales[k] = (scales[k][0], lo, hi)
@@ -159,10 +160,12 @@ def narrow(scales: dict, x: dict, bounds: list[str]) -> tuple[dict, dict]:
 
 
 def evaluate(
-    build, base_throw, x: dict, fly_kw: dict, n_blades: int = 2, limits: dict = LIMITS, rank: str = "kth"
+    build, base_throw, x: dict, fly_kw: dict, limits: dict = LIMITS, rank: str = "kth"
 ) -> tuple[tuple, list[dict]] | None:
     """Fitness tuple and neighbour summaries of candidate ``x``, or None outside the bounds.
 
+    ``build(geometry)`` makes the model (geometry: the :data:`GEOMETRY` and :data:`SPLITS`
+    entries of ``x``).
     The tuple is (-:func:`kth_score`, returning, within 2 m) for ``rank="kth"``, and (returning,
     within 2 m, -:func:`kth_score`) for ``rank="count"``; ``print``-ready either way through
     :func:`counts`."""
@@ -170,7 +173,7 @@ def evaluate(
 
     geo = {k: v for k, v in x.items() if k in GEOMETRY or k in SPLITS}
     try:
-        model = build(per_blade(geo, n_blades))
+        model = build(geo)
     except ValueError:  # e.g. tip weights heavier than the boomerang
         return None
     if not within(model, limits):
@@ -223,8 +226,8 @@ class CMA:
     """Covariance-matrix adaptation (Hansen's CMA-ES, "The CMA Evolution Strategy: A Tutorial",
     2016, default constants) on variables scaled by their step scales.
 
-    Ranking only: :meth:`tell` takes the candidates best first, so the integer-valued fitness of
-    :func:`evaluate` (the 20th best score first) is all it needs. It learns the correlated
+    Ranking only: :meth:`tell` takes the candidates best first, so the fitness tuples of
+    :func:`evaluate` are all it needs. It learns the correlated
     directions (a faster throw wants less layover, say) that the isotropic (1 + lambda) steps
     cannot."""
 
@@ -299,7 +302,7 @@ def main(argv=None) -> None:
         "--rank",
         choices=("kth", "count"),
         default="kth",
-        help="fitness: the 20th neighbour's score first, or the count",
+        help="rank by the 20th neighbour's score first, or by the counts",
     )
     ap.add_argument("--n-elements", type=int, default=4)
     ap.add_argument("--inflow-iterations", type=int, default=2)
@@ -323,6 +326,10 @@ def main(argv=None) -> None:
         x |= prev["throw"] | prev["geometry"]
     fixed = set(filter(None, a.fix.split(","))) | ({"folding_angle"} if n_blades != 2 else set())
     splits = SPLITS if a.asymmetric else {}
+
+    def make(geo: dict):  # the case's model with geometry ``geo``, split blades and all
+        return build(per_blade(geo, n_blades))
+
     names = [k for k in (*THROW, *GEOMETRY, *splits) if k not in fixed]
     scales = {**THROW, **GEOMETRY, **splits}
     scales, x = narrow(scales, x, a.bound)
@@ -331,7 +338,7 @@ def main(argv=None) -> None:
     fly_kw = dict(t_max=case.t_max, ts=ts, rtol=a.rtol, atol=a.rtol, lanes=27, max_steps=20_000)
     rng = np.random.default_rng(a.seed)
     t0 = time.time()
-    best = evaluate(build, th, x, fly_kw, n_blades, limits, a.rank)
+    best = evaluate(make, th, x, fly_kw, limits, a.rank)
     if best is None:
         raise SystemExit(f"{a.case}: the starting boomerang or throw is outside the bounds")
     fit, ss = best
@@ -340,19 +347,39 @@ def main(argv=None) -> None:
         flush=True,
     )
     tried = 1
+
+    def save():  # the best so far, to --out
+        geo = {k: x[k] for k in (*GEOMETRY, *splits)}
+        back, near, q = counts(fit)
+        out = dict(
+            case=str(a.case),
+            settings=dict(n_elements=a.n_elements, inflow_iterations=a.inflow_iterations, rtol=a.rtol),
+            throw={k: x[k] for k in THROW},
+            geometry=geo,
+            inertia_ratio=inertia_ratio(make(geo))[0],
+            returning_neighbours=int(back),
+            within_2m=int(near),
+            kth_score=float(q),
+            rank=a.rank,
+            centre=ss[13],
+            seconds=round(time.time() - t0, 1),
+            candidates=tried,
+        )
+        Path(a.out).write_text(json.dumps(out, indent=1, default=float))
+
     for g in range(a.explore):
         geo = {k: float(rng.uniform(scales[k][1], scales[k][2])) for k in GEOMETRY if k in names}
-        geo = {k: values[k] for k in GEOMETRY} | geo
+        geo = {k: values[k] for k in GEOMETRY} | {k: 0.0 for k in splits} | geo
         try:
-            if not within(build(geo), limits):
+            if not within(make(geo), limits):
                 continue
         except ValueError:
             continue
-        thr = best_throw(build, th, geo, a.throws, rng, fly_kw)
+        thr = best_throw(make, th, geo, a.throws, rng, fly_kw)
         if thr is None:
             continue
         y = geo | thr
-        res = evaluate(build, th, y, fly_kw, n_blades, limits, a.rank)
+        res = evaluate(make, th, y, fly_kw, limits, a.rank)
         tried += 1
         if res is not None and res[0] > fit:
             x, (fit, ss) = y, res
@@ -375,7 +402,7 @@ def main(argv=None) -> None:
             for row in cand:
                 moved = zip(names, row, strict=True)
                 y = dict(x) | {k: float(np.clip(v * scales[k][0], scales[k][1], scales[k][2])) for k, v in moved}
-                res = evaluate(build, th, y, fly_kw, n_blades, limits, a.rank)
+                res = evaluate(make, th, y, fly_kw, limits, a.rank)
                 tried += 1
                 keys.append(res[0] if res is not None else (-np.inf,) * 3)
                 if res is not None and res[0] > fit:
@@ -389,7 +416,7 @@ def main(argv=None) -> None:
                 for k in names:
                     s, lo, hi = scales[k]
                     y[k] = float(np.clip(x[k] + sigma * s * rng.normal(), lo, hi))
-                res = evaluate(build, th, y, fly_kw, n_blades, limits, a.rank)
+                res = evaluate(make, th, y, fly_kw, limits, a.rank)
                 tried += 1
                 if res is not None and res[0] >= fit:
                     wins += res[0] > fit
@@ -400,21 +427,8 @@ def main(argv=None) -> None:
             f"gen {gen}: {describe(fit)}, sigma {sigma:.2f} ({tried} tried, {time.time() - t0:.0f} s)",
             flush=True,
         )
-        out = dict(
-            case=str(a.case),
-            settings=dict(n_elements=a.n_elements, inflow_iterations=a.inflow_iterations, rtol=a.rtol),
-            throw={k: x[k] for k in THROW},
-            geometry={k: x[k] for k in (*GEOMETRY, *splits)},
-            inertia_ratio=inertia_ratio(build(per_blade({k: x[k] for k in (*GEOMETRY, *splits)}, n_blades)))[0],
-            returning_neighbours=int(counts(fit)[0]),
-            within_2m=int(counts(fit)[1]),
-            kth_score=float(counts(fit)[2]),
-            rank=a.rank,
-            centre=ss[13],
-            seconds=round(time.time() - t0, 1),
-            candidates=tried,
-        )
-        Path(a.out).write_text(json.dumps(out, indent=1, default=float))
+        save()
+    save()  # also when the time ran out before the first generation
 
 
 if __name__ == "__main__":
