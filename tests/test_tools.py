@@ -117,10 +117,9 @@ def test_within_checks_the_inertia_ratio_and_the_radius():
     import jaxboom as jb
 
     # a uniform four-blade cross: C / (m R^2) = 1/3 of the blades' thin rods, R = 0.3 m
-    m = jb.Boomerang.from_blades(n_blades=4, length=0.3, chord=0.04, mass=0.1)
-    ratio, r = find_robust.inertia_ratio(type("M", (), dict(boomerang=m))())
+    model = jb.models.BladeElement(jb.Boomerang.from_blades(n_blades=4, length=0.3, chord=0.04, mass=0.1))
+    ratio, r = find_robust.inertia_ratio(model)
     assert 0.30 < ratio < 0.36 and r == pytest.approx(0.3, rel=0.02)
-    model = type("M", (), dict(boomerang=m))()
     assert find_robust.within(model)
     assert not find_robust.within(model, dict(find_robust.LIMITS, ratio=(0.4, 0.6)))
     assert not find_robust.within(model, dict(find_robust.LIMITS, radius=(0.15, 0.25)))
