@@ -126,7 +126,8 @@ def test_within_checks_the_inertia_ratio_and_the_radius():
 
 
 def test_counts_read_either_fitness_order():
-    assert find_robust.counts((-1.5, 18, 19)) == (18, 19, 1.5)  # rank "kth"
-    assert find_robust.counts((18, 19, -1.5)) == (18, 19, 1.5)  # rank "count"
-    assert find_robust.describe((18, 19, -1.5)) == "18/27 back, 19 within 2 m, 20th score 1.50"
-    assert (-1.4, 17, 17) > (-1.5, 18, 18) and (18, 18, -1.5) > (17, 17, -1.4)  # what each ranks first
+    assert find_robust.counts((-1.5, 18, 19), "kth") == (18, 19, 1.5)
+    assert find_robust.counts((18, 19, -1.5), "count") == (18, 19, 1.5)
+    assert find_robust.describe((18, 19, -1.5), "count") == "18/27 back, 19 within 2 m, 20th score 1.50"
+    with pytest.raises(ValueError, match="rank"):
+        find_robust.counts((18, 19, -1.5), "mean")

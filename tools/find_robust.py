@@ -191,16 +191,18 @@ def evaluate(
     return ((-kth_score(ss), back, near) if rank == "kth" else (back, near, -kth_score(ss))), ss
 
 
-def counts(fit: tuple) -> tuple[int, int, float]:
-    """(returning, within 2 m, 20th score) of a fitness tuple of :func:`evaluate`, either rank."""
-    if isinstance(fit[0], int):  # rank "count": the count first
+def counts(fit: tuple, rank: str) -> tuple[int, int, float]:
+    """(returning, within 2 m, 20th score) of a fitness tuple of :func:`evaluate` ranked by ``rank``."""
+    if rank == "count":
         return fit[0], fit[1], -fit[2]
-    return fit[1], fit[2], -fit[0]
+    if rank == "kth":
+        return fit[1], fit[2], -fit[0]
+    raise ValueError(f"rank = {rank!r}: want 'kth' or 'count'")
 
 
-def describe(fit: tuple) -> str:
+def describe(fit: tuple, rank: str) -> str:
     """A fitness tuple in words: "B/27 back, N within 2 m, 20th score Q"."""
-    back, near, q = counts(fit)
+    back, near, q = counts(fit, rank)
     return f"{back}/27 back, {near} within 2 m, 20th score {q:.2f}"
 
 
@@ -343,14 +345,14 @@ def main(argv=None) -> None:
         raise SystemExit(f"{a.case}: the starting boomerang or throw is outside the bounds")
     fit, ss = best
     print(
-        f"start: {describe(fit)} ({time.time() - t0:.0f} s)",
+        f"start: {describe(fit, a.rank)} ({time.time() - t0:.0f} s)",
         flush=True,
     )
     tried = 1
 
     def save():  # the best so far, to --out
         geo = {k: x[k] for k in (*GEOMETRY, *splits)}
-        back, near, q = counts(fit)
+        back, near, q = counts(fit, a.rank)
         out = dict(
             case=str(a.case),
             settings=dict(n_elements=a.n_elements, inflow_iterations=a.inflow_iterations, rtol=a.rtol),
@@ -384,8 +386,8 @@ def main(argv=None) -> None:
         if res is not None and res[0] > fit:
             x, (fit, ss) = y, res
         print(
-            f"explore {g}: {counts(res[0])[:2] if res else None}; best {counts(fit)[0]}/27 back,"
-            f" {counts(fit)[1]} within 2 m"
+            f"explore {g}: {counts(res[0], a.rank)[:2] if res else None}; best {counts(fit, a.rank)[0]}/27 back,"
+            f" {counts(fit, a.rank)[1]} within 2 m"
             f" ({time.time() - t0:.0f} s)",
             flush=True,
         )
@@ -424,7 +426,7 @@ def main(argv=None) -> None:
             sigma *= np.exp(0.6 * (wins / a.lam - 0.2))  # one-fifth rule
             sigma = float(np.clip(sigma, a.sigma_min, 3.0))
         print(
-            f"gen {gen}: {describe(fit)}, sigma {sigma:.2f} ({tried} tried, {time.time() - t0:.0f} s)",
+            f"gen {gen}: {describe(fit, a.rank)}, sigma {sigma:.2f} ({tried} tried, {time.time() - t0:.0f} s)",
             flush=True,
         )
         save()
