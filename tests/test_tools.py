@@ -160,6 +160,30 @@ def test_fitness_near_asks_the_centre_for_every_target_and_the_rest_for_2_m():
         find_robust.fitness(ss, "mean")
 
 
+def test_mean_miss_counts_a_flight_that_never_comes_down_as_10_m_plus_its_closest_pass():
+    ss = [dict(catch_m=1.0, closest_m=0.5), dict(catch_m=3.0, closest_m=0.2)]
+    assert find_robust.mean_miss(ss) == pytest.approx(2.0)
+    short = dict(catch_m=float("nan"), closest_m=12.0)  # landed 12 m out: 22 m, capped at 20
+    hover = dict(catch_m=float("nan"), closest_m=0.4)  # still up at t_max, 0.4 m from the thrower
+    assert find_robust.mean_miss([*ss, short, hover]) == pytest.approx((1.0 + 3.0 + 20.0 + 10.4) / 4)
+    assert find_robust.mean_miss([short], cap=30.0) == pytest.approx(22.0)
+
+
+def test_fitness_miss_breaks_the_ties_of_near_by_the_mean_miss():
+    good = dict(catch_m=0.5, closest_m=0.5, t_catch_s=6.0, far_m=18.0, catch_speed_mps=7.0, release_speed_mps=15.0)
+    far = good | dict(catch_m=float("nan"), closest_m=12.0)
+    ss = [good] * 20 + [far] * 7
+    closer = [good] * 20 + [far | dict(closest_m=6.0)] * 7  # the same counts, the misses nearer
+    assert find_robust.fitness(ss, "near") == find_robust.fitness(closer, "near")
+    assert find_robust.fitness(closer, "miss") > find_robust.fitness(ss, "miss")
+    assert find_robust.counts(find_robust.fitness(ss, "miss"), "miss") == find_robust.counts(
+        find_robust.fitness(ss, "near"), "near"
+    )
+    more = [good] * 21 + [far] * 6  # one more within 2 m outranks any mean miss
+    assert find_robust.fitness(more, "miss") > find_robust.fitness(closer, "miss")
+    assert find_robust.describe(find_robust.fitness(ss, "miss"), "miss").startswith("centre meets the targets, 20/27")
+
+
 def test_cloud_fit_recovers_a_linear_cloud():
     import itertools
 
