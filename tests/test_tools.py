@@ -184,6 +184,27 @@ def test_fitness_miss_breaks_the_ties_of_near_by_the_mean_miss():
     assert find_robust.describe(find_robust.fitness(ss, "miss"), "miss").startswith("centre meets the targets, 20/27")
 
 
+def test_fitness_gap_ranks_by_the_20th_miss_before_the_mean():
+    """``--rank gap``: the same counts, the one whose 20th neighbour is nearer coming back wins,
+    even with a worse mean miss; a 20th within 2 m is the count's 20th."""
+    good = dict(catch_m=0.5, closest_m=0.5, t_catch_s=6.0, far_m=18.0, catch_speed_mps=7.0, release_speed_mps=15.0)
+    far = good | dict(catch_m=float("nan"), closest_m=12.0)
+    ss = [good] * 19 + [good | dict(catch_m=3.0)] + [far | dict(closest_m=1.0)] * 7
+    nearer = [good] * 19 + [good | dict(catch_m=2.4)] + [far] * 7  # worse mean, nearer 20th
+    assert find_robust.kth_miss(ss) == pytest.approx(3.0) and find_robust.kth_miss(nearer) == pytest.approx(2.4)
+    assert find_robust.mean_miss(nearer) > find_robust.mean_miss(ss)
+    assert find_robust.fitness(nearer, "gap") > find_robust.fitness(ss, "gap")
+    assert find_robust.fitness(nearer, "miss") < find_robust.fitness(ss, "miss")
+    assert find_robust.counts(find_robust.fitness(ss, "gap"), "gap") == find_robust.counts(
+        find_robust.fitness(ss, "near"), "near"
+    )
+    twenty = [good] * 20 + [far] * 7
+    assert find_robust.kth_miss(twenty) < 2.0 and find_robust.fitness(twenty, "gap") > find_robust.fitness(nearer, "gap")
+    assert find_robust.kth_miss(twenty, k=21) == pytest.approx(20.0)  # 22 m, capped
+    with pytest.raises(ValueError, match="k = 28"):
+        find_robust.kth_miss(twenty, k=28)
+
+
 def test_cloud_fit_recovers_a_linear_cloud():
     import itertools
 

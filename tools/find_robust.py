@@ -21,7 +21,9 @@ meets them first, then the neighbours within 2 m, then those meeting every targe
 20th score; ``--rank both`` asks the same up to 20 within 2 m, and then for as many meeting
 every target as it can; ``--rank miss`` breaks the ties of ``near`` by the neighbours' mean
 miss (:func:`mean_miss`), a measure that moves with every neighbour, where the counts and the
-clipped 20th score stay flat for many generations. (The range and time targets bind the slow
+clipped 20th score stay flat for many generations; ``--rank gap`` breaks them first by the 20th
+smallest miss (:func:`kth_miss`: the distance the 20th neighbour must still close), then by the
+mean miss. (The range and time targets bind the slow
 neighbours: their far point falls below 15 m first when the loop shrinks, and a smaller loop
 spreads the catch points less.)
 ``--polar`` searches the section's lift, drag and pitching-moment scales too (:data:`POLAR`):
@@ -98,7 +100,7 @@ POLAR = dict(
 #: the fitness ranks candidates by the ``QUANTILE``-th best neighbour score (the target: 20 of 27)
 QUANTILE = 20
 #: the fitness orders of :func:`evaluate` (``--rank``)
-RANKS = ("kth", "count", "near", "both", "miss")
+RANKS = ("kth", "count", "near", "both", "miss", "gap")
 #: the preset bounds of issue 12 on C / (m R^2) and on R (m, 1% slack); ``--ratio``, ``--radius``
 #: move them, to measure what a returning boomerang would take outside them
 LIMITS = dict(ratio=(0.30, 0.45), radius=(0.248, 0.352))
@@ -131,16 +133,29 @@ def kth_score(ss: list[dict], k: int = QUANTILE) -> float:
     return float(np.sort([min(score(s), 10.0) for s in ss])[k - 1])
 
 
-def mean_miss(ss: list[dict], cap: float = 20.0) -> float:
-    """The mean over the summaries ``ss`` of each one's miss, m, capped at ``cap``.
+def misses(ss: list[dict], cap: float = 20.0) -> np.ndarray:
+    """Each summary's miss, m, capped at ``cap``: the catch point's distance from the thrower
+    (``catch_m``), or for a flight that never comes down through catch height (it lands short, or
+    is still up at ``t_max``) ``10 + closest_m``, so that one which at least passes near the
+    thrower is nearer coming back."""
+    return np.minimum([s["catch_m"] if np.isfinite(s["catch_m"]) else 10.0 + s["closest_m"] for s in ss], cap)
 
-    The miss is the catch point's distance from the thrower (``catch_m``); a flight that never
-    comes down through catch height (it lands short, or is still up at ``t_max``) counts as
-    ``10 + closest_m``, so that one which at least passes near the thrower is nearer coming back.
+
+def mean_miss(ss: list[dict], cap: float = 20.0) -> float:
+    """The mean over the summaries ``ss`` of each one's :func:`misses`, m, capped at ``cap``.
+
     Zero only when every flight comes down on the thrower.
     """
-    miss = [s["catch_m"] if np.isfinite(s["catch_m"]) else 10.0 + s["closest_m"] for s in ss]
-    return float(np.mean(np.minimum(miss, cap)))
+    return float(np.mean(misses(ss, cap)))
+
+
+def kth_miss(ss: list[dict], k: int = QUANTILE, cap: float = 20.0) -> float:
+    """The ``k``-th smallest of the summaries' :func:`misses`, m: below 2 m exactly when ``k``
+    of them come down through catch height within 2 m. The distance the search must close for
+    the ``k``-th returning neighbour, blind to the misses that do not decide the count."""
+    if not 1 <= k <= len(ss):
+        raise ValueError(f"k = {k}: want 1 <= k <= {len(ss)}")
+    return float(np.sort(misses(ss, cap))[k - 1])
 
 
 def inertia_ratio(model) -> tuple[float, float]:
@@ -203,7 +218,8 @@ def evaluate(
     2 m, returning, -:func:`kth_score`) for ``rank="near"``, and (centre meets every target,
     within 2 m up to 20, returning, within 2 m, -:func:`kth_score`) for ``rank="both"`` and
     (centre meets every target, within 2 m, -:func:`mean_miss`, returning, -:func:`kth_score`)
-    for ``rank="miss"``
+    for ``rank="miss"``, and for ``rank="gap"`` the same with -:func:`kth_miss` before the mean
+    miss
     (:func:`fitness`); ``print``-ready through :func:`counts`."""
     import jaxboom as jb
 
@@ -237,6 +253,7 @@ def fitness(ss: list[dict], rank: str) -> tuple:
         near=(ok, near, back, q),
         both=(ok, min(near, QUANTILE), back, near, q),
         miss=(ok, near, -mean_miss(ss), back, q),
+        gap=(ok, near, -kth_miss(ss), -mean_miss(ss), back, q),
     )[rank]
 
 
@@ -252,12 +269,14 @@ def counts(fit: tuple, rank: str) -> tuple[int, int, float]:
         return fit[2], fit[3], -fit[4]
     if rank == "miss":
         return fit[3], fit[1], -fit[4]
+    if rank == "gap":
+        return fit[4], fit[1], -fit[5]
     raise ValueError(f"rank = {rank!r}: want one of {RANKS}")
 
 
 def describe(fit: tuple, rank: str) -> str:
     """A fitness tuple in words: "B/27 back, N within 2 m, 20th score Q" (and the centre's verdict
-    for ``rank="near"``, ``"both"`` and ``"miss"``)."""
+    for ``rank="near"``, ``"both"``, ``"miss"`` and ``"gap"``)."""
     back, near, q = counts(fit, rank)
     text = f"{back}/27 back, {near} within 2 m, 20th score {q:.2f}"
     return text if rank in ("kth", "count") else f"centre {'meets' if fit[0] else 'misses'} the targets, {text}"
@@ -364,7 +383,8 @@ def main(argv=None) -> None:
         default="kth",
         help="rank by the 20th neighbour's score first, by the counts, by the centre's targets and then"
         " the neighbours within 2 m, by those up to 20 and then the neighbours meeting every target, or"
-        " as 'near' with ties broken by the mean miss",
+        " as 'near' with ties broken by the mean miss ('miss') or by the 20th smallest miss and then the"
+        " mean ('gap')",
     )
     ap.add_argument("--n-elements", type=int, default=4)
     ap.add_argument("--inflow-iterations", type=int, default=2)
