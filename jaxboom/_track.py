@@ -255,7 +255,7 @@ def fit_track(
         >>> case = jb.load_case("quad", n_elements=4)   # coarse quadrature, for speed
         >>> t, xyz = jb.synthetic_track(case, fps=30.0, duration=4.0, noise_m=0.05, seed=5, offset=(1.0, -0.5, 0.3))
         >>> res = jb.fit_track(case, t, xyz, throw=case.throw.replace(speed=24.0, layover=13.0))
-        >>> res.converged, abs(res.values["speed"] - 22.85) < 3 * res.stderr["speed"]
+        >>> res.converged, abs(res.values["speed"] - case.throw.speed) < 3 * res.stderr["speed"]
         (True, True)
         >>> round(res.sigma_m, 2)   # m: the tracking noise, estimated
         0.05

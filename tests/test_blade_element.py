@@ -2,6 +2,7 @@
 
 import dataclasses
 import math
+import tomllib
 
 import diffrax
 import equinox as eqx
@@ -569,7 +570,7 @@ def test_case_file_and_load_case_choose_the_polar_interpolation(tmp_path):
     polars = (jb._polar.DATA / "polars").as_posix()
     src = src.replace('"../polars/', f'"{polars}/')
     smooth = tmp_path / "smooth.toml"
-    smooth.write_text(src.replace("cm_scale = 1.0", 'cm_scale = 1.0\ninterpolation = "smooth"'))
+    smooth.write_text(src.replace("[polar]", '[polar]\ninterpolation = "smooth"'))
     case = jb.load_case(smooth)
     assert case.model.boomerang.polar.interpolation == "smooth"
     assert jb.load_case(smooth, interpolation="linear").model.boomerang.polar.interpolation == "linear"
@@ -579,7 +580,7 @@ def test_case_file_and_load_case_choose_the_polar_interpolation(tmp_path):
     assert model_builder(q)[1]({}).boomerang.polar.interpolation == "smooth"  # a rebuilt model keeps it
     np.testing.assert_array_equal(q.model.boomerang.polar.cl, case.model.boomerang.polar.cl)
     bad = tmp_path / "bad.toml"
-    bad.write_text(src.replace("cm_scale = 1.0", 'cm_scale = 1.0\ninterpolation = "cubic"'))
+    bad.write_text(src.replace("[polar]", '[polar]\ninterpolation = "cubic"'))
     with pytest.raises(ValueError, match="interpolation"):
         jb.load_case(bad)
     only_cl = tmp_path / "only_cl.toml"
@@ -600,8 +601,9 @@ def test_case_file_ac_offset_is_the_sources_vectors_unless_along_the_chord(tmp_p
     np.testing.assert_allclose(np.asarray(b.offset), [[-d, 0, 0], [0, d, 0], [d, 0, 0], [0, -d, 0]], atol=1e-15)
     np.testing.assert_array_equal(np.asarray(b.ac_offset), 0.0)
     q = jb.load_case("quad").model.boomerang
+    quad_file = tomllib.loads((jb._polar.DATA / "cases" / "quad.toml").read_text())
     np.testing.assert_array_equal(np.asarray(q.offset), 0.0)
-    np.testing.assert_allclose(np.asarray(q.ac_offset), 0.011)
+    np.testing.assert_allclose(np.asarray(q.ac_offset), quad_file["boomerang"]["ac_offset"])
     src = (jb._polar.DATA / "cases" / "smartboomerang_4w.toml").read_text()
     src = src.replace('"../polars/', f'"{(jb._polar.DATA / "polars").as_posix()}/')
     along = tmp_path / "along.toml"

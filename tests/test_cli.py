@@ -236,14 +236,14 @@ def test_aim_prints_the_release_and_the_whole_tolerance_table(tmp_path, capsys):
     case = tmp_path / "quad_coarse.toml"
     case.write_text(src)
     out = tmp_path / "aim"
-    guess = 22.85 * 1.03
+    guess = float(jaxboom.load_case(case).throw.speed) * 1.03
     rc = jaxboom.cli.main(["aim", "--case", str(case), "--speed", str(guess), "--out", str(out)])
     printed = capsys.readouterr().out
     assert rc == 0, printed
     s = json.loads((out / "aim.json").read_text())
     assert s["converged"] and s["error_m"] < 0.05
     assert s["first_guess"]["speed"] == pytest.approx(guess)
-    assert s["aimed"]["spin"] == pytest.approx(13.31)  # not free: stays
+    assert s["aimed"]["spin"] == pytest.approx(float(jaxboom.load_case(case).throw.spin))  # not free: stays
     assert set(s["tolerance_m_per_unit"]) == {"speed", "spin", "layover", "elevation", "direction", "disc_angle"}
     assert all(0.0 < v < 20.0 for v in s["tolerance_m_per_unit"].values())
     assert "per 1 rev/s  of spin" in printed and "per 1 deg    of disc_angle" in printed
