@@ -642,15 +642,18 @@ def test_body_presets_come_back(name):
 
 
 @pytest.mark.slow
-def test_most_neighbours_of_the_vee_come_back():
-    """Issue 12's robustness count for the ``vee`` (geometry, section scales and throw searched
-    together, ``tools/find_robust.py --polar --rank near``): of the 27 throws with speed +-2 m/s,
-    spin +-1 rev/s, layover +-5 degrees around its own, 25 come down through catch height within
-    2 m of the thrower (the issue asks 20) and 17 meet every preset target as well (measured
-    2026-12-22; the ``vee`` before had 17 and 17, the one before that 8)."""
+@pytest.mark.parametrize(("name", "near_min", "back_min"), [("vee", 24, 17), ("quad", 20, 9)])
+def test_most_neighbours_of_the_body_presets_come_back(name, near_min, back_min):
+    """Issue 12's robustness count (geometry, section scales and throw searched together,
+    ``tools/find_robust.py --polar``): of the 27 throws with speed +-2 m/s, spin +-1 rev/s,
+    layover +-5 degrees around the preset's own, at least 20 come down through catch height within
+    2 m of the thrower (the issue's 20). Measured 2026-12-22: the ``vee`` 25, 17 of them meeting
+    every preset target as well (before: 17 and 17, and 8); the ``quad`` 20 (its 20th 1.85 m out),
+    9 (before: 9 and 7), 20 at 12 and 16 Gauss points and rtol 1e-8 too (``tools/neighbour_cloud.py``).
+    """
     import itertools
 
-    case = jb.preset("vee")
+    case = jb.preset(name)
     th = case.throw
     d = np.array(list(itertools.product((-1, 0, 1), repeat=3)), float)
     throws = th.replace(
@@ -673,8 +676,8 @@ def test_most_neighbours_of_the_vee_come_back():
                 and s["catch_speed_mps"] < min(12.0, s["release_speed_mps"])
             )
         )
-    assert sum(near) >= 24, sum(near)
-    assert sum(back) >= 17, sum(back)
+    assert sum(near) >= near_min, sum(near)
+    assert sum(back) >= back_min, sum(back)
     assert back[13]  # the throw itself
 
 

@@ -46,15 +46,17 @@ def test_tip_weight_gradient_of_the_inertia_is_the_point_mass_formula(case):
     """d I_zz / d m_tip = N (R^2 - I_zz / m): tip weights at radius R replace blade mass.
 
     The uniform blades' I_zz per unit mass is I_zz / m (no tip weights at the start), so moving
-    dm from the blades to the N tips, at R = L cos(coning) from the spin axis, changes I_zz by
-    N dm (R^2 - I_zz / m), independently of the planform code.
+    dm from the blades to the N tips, at R from the spin axis, changes I_zz by N dm (R^2 - I_zz / m),
+    independently of the planform code. The coned, swept span line (``jaxboom._boomerang``'s
+    frames: the line cos s e + sin s c, the coning b turning e about the chord) rises by
+    L cos s sin b at the tip, so R = L sqrt(1 - cos^2 s sin^2 b) (L cos b without sweep).
     """
     values, build = model_builder(case)
     izz = lambda m_tip: build({"tip_mass": m_tip}).boomerang.inertia[2, 2]
     g = float(jax.grad(izz)(0.0))
     b = case.model.boomerang
     n, m = b.n_blades, float(b.mass)
-    R = float(b.length[0] * jnp.cos(b.coning[0]))
+    R = float(b.length[0] * jnp.sqrt(1.0 - (jnp.cos(b.sweep[0]) * jnp.sin(b.coning[0])) ** 2))
     expect = n * (R**2 - float(b.inertia[2, 2]) / m)
     assert g == pytest.approx(expect, rel=1e-9)
     assert g > 0.0  # weights at the tips raise the spin inertia
@@ -70,14 +72,15 @@ def test_polar_scales_and_pitch_reach_the_loads(case):
     assert float(d_pitch) > 0.0  # more pitch, more thrust
 
 
-def test_fast_catch_design_improves_the_catch_time_and_keeps_returning(fast):
+def test_fast_catch_design_improves_the_catch_time_and_keeps_returning(case, fast):
     assert fast.feasible, fast.message
     assert fast.metrics_start.returned.all() and fast.metrics.returned.all()
     assert fast.objective < fast.objective_start - 0.02, fast.history
     assert float(fast.metrics.t_catch_s[0]) == pytest.approx(fast.objective)
     assert float(fast.metrics.catch_error_m[0]) <= 2.0
     assert float(fast.metrics.range_m[0]) >= 0.999 * float(fast.metrics_start.range_m[0]) - 1e-9
-    assert set(fast.values) == set(FREE) and fast.start["pitch"] == 0.0
+    assert set(fast.values) == set(FREE)
+    assert fast.start["pitch"] == pytest.approx(float(jnp.degrees(case.model.boomerang.pitch[0])))  # deg, the case's
     # the designed case flies as reported
     f = jb.fly(fast.case.model, fast.case.throw, fast.case.t_max, ts=np.linspace(0, fast.case.t_max, 1301), devices=1)
     s = jb.summarize(f)
