@@ -199,7 +199,8 @@ def test_fitness_gap_ranks_by_the_20th_miss_before_the_mean():
         find_robust.fitness(ss, "near"), "near"
     )
     twenty = [good] * 20 + [far] * 7
-    assert find_robust.kth_miss(twenty) < 2.0 and find_robust.fitness(twenty, "gap") > find_robust.fitness(nearer, "gap")
+    assert find_robust.kth_miss(twenty) < 2.0
+    assert find_robust.fitness(twenty, "gap") > find_robust.fitness(nearer, "gap")
     assert find_robust.kth_miss(twenty, k=21) == pytest.approx(20.0)  # 22 m, capped
     with pytest.raises(ValueError, match="k = 28"):
         find_robust.kth_miss(twenty, k=28)
