@@ -27,7 +27,7 @@ def case():
 
 @pytest.fixture(scope="module")
 def fast(case):
-    # min_height 0.5: the start (lowest point 0.84 m before the catch) is feasible
+    # min_height 0.5: the start (lowest point before the catch 0.96 m at the full quadrature) is feasible
     return jb.design(case, objective="fast_catch", free=FREE, steps=4, min_height=0.5, learning_rate=0.02)
 
 
