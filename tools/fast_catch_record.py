@@ -6,8 +6,8 @@ The record in Fast Catch (five throws and catches) is about 14 s: under 2.8 s pe
 catch, so under about 2.5 s of flight, and each throw must cross the 20 m circle around the
 thrower. ``examples/design_fast_catch.py`` starts from the ``quad``, a slow hovering cross
 (6.6 s at best). This study starts instead from the kind of boomerang fast-catch throwers use:
-a small, light tri-blade (``START`` below: three 0.22 m blades, 70 g, 5 g tip weights, the ``triblade``
-preset's section and polar), on the coarse quadrature (4 Gauss points per blade, 4 inflow
+a small, light tri-blade (``START`` below: three 0.22 m blades, 70 g, 5 g tip weights, the section
+and polar of the ``triblade`` preset before 2026-12-22), on the coarse quadrature (4 Gauss points per blade, 4 inflow
 iterations) with momentum-theory inflow.
 
 1. ``--n`` random throws (speed 20-34 m/s, spin 10-22 rev/s, layover 0-45 deg, elevation
@@ -40,8 +40,45 @@ import numpy as np
 
 sys.path.insert(0, str(pathlib.Path(__file__).parent))
 
-#: the starting boomerang, as case-file fields (the `triblade` file's section, polar and options)
+#: the starting boomerang, as case-file fields (the section, polar and options of the ``triblade``
+#: preset before 2026-12-22, :data:`SECTION`)
 START = dict(mass=0.070, blade_length=0.22, chord=0.036, coning=2.0, pitch=2.0, ac_offset=0.010, tip_mass=0.005)
+#: the rest of the starting case file: the ``triblade`` preset's file before 2026-12-22 (``git show
+#: d4bdba0:jaxboom/data/cases/triblade.toml``), kept here so that the study does not move with the preset
+SECTION = """\
+n_blades = 3
+folding_angle = 120.0
+ac_offset_along = "chord"
+
+[polar]
+cl = "{polars}/naca0012_re50k_cl.csv"
+cd = "{polars}/naca0012_re50k_cd.csv"
+cm = "{polars}/naca0012_re50k_cm.csv"
+cl_scale = 1.23
+cd_scale = 1.03
+cm_scale = 1.0
+
+[aero]
+induced_velocity = "momentum"
+kx = 1.5
+tip_loss = "all"
+n_elements = 8
+quadrature = "gauss"
+
+[air]
+rho = 1.22
+g = 9.81
+wind = [0.0, 0.0, 0.0]
+
+[throw]
+speed = 17.25
+elevation = 15.71
+spin = 13.027
+layover = 0.958
+disc_angle = -1.661
+height = 1.5
+t_max = 6.0
+"""
 RANGES = dict(
     speed=(20.0, 34.0), spin=(10.0, 22.0), layover=(0.0, 45.0), elevation=(-2.0, 15.0), disc_angle=(-10.0, 10.0)
 )
@@ -50,31 +87,17 @@ MIN_RANGE = 20.0
 
 
 def start_case_file(directory: pathlib.Path) -> pathlib.Path:
-    """A case file of the starting boomerang: the ``triblade`` file with :data:`START`'s values."""
-    import tomllib
-
+    """A case file of the starting boomerang: :data:`START`'s values with :data:`SECTION`."""
     import jaxboom as jb
 
-    src = pathlib.Path(jb.load_case("triblade").path)
-    doc = tomllib.loads(src.read_text())
-    lines = []
-    for line in src.read_text().splitlines():
-        key = line.split("=")[0].strip()
-        if key in START:
-            line = f"{key} = {START[key]}"
-        elif key == "name":
-            line = 'name = "fast_catch_start"'
-        elif key in ("cl", "cd", "cm") and "=" in line:
-            line = f'{key} = "{(src.parent / doc["polar"][key]).resolve()}"'
-        elif key == "t_max":
-            line = "t_max = 6.0"
-        elif line.startswith(("# no inertia", "# The `triblade`", "# and a throw")):
-            continue
-        lines.append(line)
-    lines.insert(0, "# tools/fast_catch_record.py: the triblade file with a small fast-catch boomerang's values")
-    lines.insert(lines.index("[boomerang]") + 1, f"tip_mass = {START.get('tip_mass', 0.0)}")
+    polars = (pathlib.Path(jb.__file__).parent / "data" / "polars").resolve()
+    fields = "\n".join(f"{k} = {v}" for k, v in START.items())
+    text = (
+        "# tools/fast_catch_record.py: a small fast-catch boomerang (the triblade's section before 2026-12-22)\n"
+        f'name = "fast_catch_start"\n\n[boomerang]\n{fields}\n' + SECTION.format(polars=polars)
+    )
     path = directory / "fast_catch_start.toml"
-    path.write_text("\n".join(lines) + "\n")
+    path.write_text(text)
     return path
 
 
