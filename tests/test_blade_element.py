@@ -642,7 +642,7 @@ def test_body_presets_come_back(name):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize(("name", "near_min", "back_min"), [("vee", 24, 17), ("quad", 20, 9), ("triblade", 20, 7)])
+@pytest.mark.parametrize(("name", "near_min", "back_min"), [("vee", 24, 17), ("quad", 20, 9), ("triblade", 20, 9)])
 def test_most_neighbours_of_the_body_presets_come_back(name, near_min, back_min):
     """Issue 12's robustness count (geometry, section scales and throw searched together,
     ``tools/find_robust.py --polar``): of the 27 throws with speed +-2 m/s, spin +-1 rev/s,
@@ -650,7 +650,7 @@ def test_most_neighbours_of_the_body_presets_come_back(name, near_min, back_min)
     2 m of the thrower (the issue's 20). Measured 2026-12-22: the ``vee`` 25, 17 of them meeting
     every preset target as well (before: 17 and 17, and 8); the ``quad`` 20 (its 20th 1.85 m out),
     9 (before: 9 and 7), 20 at 12 and 16 Gauss points and rtol 1e-8 too (``tools/neighbour_cloud.py``);
-    the ``triblade`` 21, 7 (before: 1 and 1), 21 at rtol 1e-8 and 20 at 12 and 16 Gauss points.
+    the ``triblade`` 22, 9 (before: 1 and 1), 22 at rtol 1e-8 and 23 at 12 and 16 Gauss points.
     """
     import itertools
 
