@@ -88,9 +88,9 @@ MIN_RANGE = 20.0
 
 def start_case_file(directory: pathlib.Path) -> pathlib.Path:
     """A case file of the starting boomerang: :data:`START`'s values with :data:`SECTION`."""
-    import jaxboom as jb
+    from jaxboom._polar import DATA
 
-    polars = (pathlib.Path(jb.__file__).parent / "data" / "polars").resolve()
+    polars = (DATA / "polars").resolve()
     fields = "\n".join(f"{k} = {v}" for k, v in START.items())
     text = (
         "# tools/fast_catch_record.py: a small fast-catch boomerang (the triblade's section before 2026-12-22)\n"
